@@ -59,3 +59,15 @@ def test_bound(model) -> None:
                zero_airspeed_force(model) + np.array([0.8, 0.0, 0.0]))
     assert not r.accepted and "beyond the bound" in r.reason and "recalibrate" in r.reason
     assert r.as_dict()["measured_n"][0] == pytest.approx(r.measured_n[0])
+
+
+def test_trim_sets_the_hybrid_direction_offset_to_the_hover_force(model) -> None:
+    """After a trim the direction model's zero-airspeed force is the measured hover force,
+    not its own intercept moved by the trim (the two zeros of a calibration differ)."""
+    z = zero_airspeed_force(model)
+    hover = z + np.array([0.25, -0.15, 0.3])
+    r = _hover(BiasTrim(model), hover, sd=0.0)
+    m2 = apply_trim(model, r.trim_n)
+    assert m2.direction is not None
+    np.testing.assert_allclose(m2.direction.offset, hover[:2], atol=1e-6)
+    assert m2.meta["direction"]["offset_n"] == list(m2.direction.offset)

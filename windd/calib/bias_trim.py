@@ -15,6 +15,7 @@ input warp). Pure: no clock, no I/O; the caller logs the :class:`TrimResult`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -141,8 +142,14 @@ class BiasTrim:
 def apply_trim(model: WindModel, trim_n: tuple[float, float, float] | np.ndarray) -> WindModel:
     """The model for forces offset by ``trim_n`` (3,) N in C: refitted on the training
     forces + trim (same targets, noise and input warp; λ, K, J re-chosen by the same
-    cross-validation, which a pure shift leaves unchanged without the warp)."""
+    cross-validation, which a pure shift leaves unchanged without the warp). The direction
+    model's zero-airspeed offset (hybrid form) is set to the trimmed zero of the map — the
+    force the marked hover measured — rather than its own refitted intercept moved by the
+    trim: the calibration's two estimates of its zero (the map's root, the drag law's
+    intercept) differ by the calibration flight's force drift (≈ 0.1 N), and after a trim
+    the hover's measurement is the better one for both."""
     t = model.table
+    zero = zero_airspeed_force(model) + np.asarray(trim_n, float)
     table = CalibrationTable(t.f_c + np.asarray(trim_n, float), t.ar_c, t.noise_h, t.noise_v,
                              t.group)
     fb = tuple(model.meta.get("force_bias_sd_n", (0.0, 0.0, 0.0)))
@@ -150,4 +157,9 @@ def apply_trim(model: WindModel, trim_n: tuple[float, float, float] | np.ndarray
                          warp=model.warp_f0 if model.warp_f0 > 0 else "off")
     meta = {**model.meta, **{k: v for k, v in out.meta.items() if k.startswith("cv_")},
             "bias_trim_n": [float(x) for x in np.asarray(trim_n, float)]}
-    return WindModel(**{**{f: getattr(out, f) for f in out.__dataclass_fields__}, "meta": meta})
+    fields = {f: getattr(out, f) for f in out.__dataclass_fields__}
+    if out.direction is not None:
+        fields["direction"] = dataclasses.replace(
+            out.direction, offset=(float(zero[0]), float(zero[1])))
+        meta["direction"] = fields["direction"].to_meta()
+    return WindModel(**{**fields, "meta": meta})

@@ -2,12 +2,17 @@
 
     windd replay [--config FILE] [--vehicle FILE] [--model FILE] --log LOG
                  [--truth TRUTH] --out DIR [--variant NAME ...] [--progress]
+                 [--bias-trim START:END ...]
 
 Vehicle and model come from the daemon config (``--config``) unless given; the model
 defaults to the vehicle file's ``model``. Writes DIR/estimates.csv (time_s, wind_n, wind_e,
 wind_d, speed_h, dir_from_deg, sigma_h, sigma_v, valid); with ``--truth`` (CSV or
 ``still``) also metrics.json and timeseries/errors/correlation PNGs. ``--variant`` adds
 estimators side by side (windd-scalar, windd-vector, windd-nolag, and the baselines').
+``--bias-trim START:END`` (seconds, the log's time base; repeatable) marks a still-air
+hover as ``windd trim start``/``finish`` would on the running daemon: the trim is checked,
+bounded and applied from the end of the mark on (with ``--config``, by the config's
+``bias_trim`` limits); DIR/trims.json says what was applied or why not.
 Exit codes: 0 ok, 2 usage, 65 bad data, 66 missing file, 78 configuration.
 """
 
@@ -39,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the truth has no measured vertical (e.g. a 2-D anemometer)")
     p.add_argument("--min-dir-speed", type=float, default=0.5, metavar="M_S",
                    help="score direction only where the true speed is at least this (m/s)")
+    p.add_argument("--bias-trim", action="append", default=[], metavar="START:END",
+                   help="a still-air hover to trim the force bias on, seconds (repeatable)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--progress", action="store_true", help="progress bar even without a tty")
     p.set_defaults(func=run)
@@ -88,6 +95,22 @@ def run(args: argparse.Namespace) -> int:
     except KeyError as exc:
         print(f"windd replay: {exc.args[0]}", file=sys.stderr)
         return EX_USAGE
+    from windd.evaluation.trim_replay import TrimMark
+
+    try:
+        marks = [TrimMark.parse(t) for t in args.bias_trim]
+    except ValueError as exc:
+        print(f"windd replay: {exc}", file=sys.stderr)
+        return EX_USAGE
+    if marks and model is None:
+        print("windd replay: --bias-trim needs a model (--model or the vehicle's 'model')",
+              file=sys.stderr)
+        return EX_USAGE
+    trim_params = None
+    if marks and args.config:
+        from windd.service.config import load_config
+
+        trim_params = load_config(args.config).bias_trim.params()
     prog = Progress(enabled=True if args.progress else None, label="replay ")
     try:
         truth = load_truth(args.truth) if args.truth else None
@@ -95,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"{args.log}: no such log file")
         res = replay(args.log, vehicle, model, truth, variants,
                      vertical_truth=not args.horizontal_truth,
-                     min_dir_speed_m_s=args.min_dir_speed, progress=prog)
+                     min_dir_speed_m_s=args.min_dir_speed, progress=prog, trims=marks,
+                     trim_params=trim_params)
         with prog.stage("writing outputs", 0.95, 1.0):
             paths = write_outputs(res, args.out, plots=not args.no_plots,
                                   vertical_truth=not args.horizontal_truth,
@@ -109,6 +133,10 @@ def run(args: argparse.Namespace) -> int:
         return EX_DATAERR
     for w in res.warnings:
         print(f"windd replay: warning: {w}", file=sys.stderr)
+    for t in res.trims:
+        if t["from_s"] is not None:
+            print(f"bias trim {t['start_s']:g}:{t['end_s']:g} s applied from {t['from_s']:.2f} s: "
+                  f"trim {', '.join(f'{x:+.3f}' for x in t['trim_n'])} N (x, y in C; z)")
     n, nv = len(res.estimates), int(res.estimates.valid.sum())
     print(f"{res.source}: {n} ticks, {nv} valid, {res.timings['total_s']:.2f} s")
     if res.metrics:

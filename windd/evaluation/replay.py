@@ -19,7 +19,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,8 +32,12 @@ from windd.evaluation.errors import TruthError
 from windd.evaluation.metrics import metrics_by_level, wind_metrics
 from windd.evaluation.progress import Progress
 from windd.evaluation.run import align_log, read_vehicle_log
+from windd.evaluation.trim_replay import TrimMark, estimate_with_trims
 from windd.evaluation.truth import Truth
 from windd.evaluation.variants import EstimatorVariant
+
+if TYPE_CHECKING:
+    from windd.calib.bias_trim import TrimParams
 
 CSV_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg", "sigma_h",
                "sigma_v", "valid")
@@ -55,15 +59,20 @@ class ReplayResult:
     metrics: dict[str, Any] | None = None
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    trims: list[dict[str, Any]] = field(default_factory=list)
+    """One entry per ``--bias-trim`` mark (:meth:`AppliedTrim.as_dict`)."""
 
 
 def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindModel | None,
            truth: Truth | None = None, variants: Sequence[EstimatorVariant] = (),
            vertical_truth: bool = True, min_dir_speed_m_s: float = 0.5,
-           progress: Progress | None = None) -> ReplayResult:
+           progress: Progress | None = None, trims: Sequence[TrimMark] = (),
+           trim_params: TrimParams | None = None) -> ReplayResult:
     """Replay one log; see the module doc. ``log`` may be a path (read with the vehicle's
-    thrust source and rotor count). Raises :class:`TruthError` when the truth overlaps no
-    valid tick; partial overlap is scored on the overlap and noted in ``warnings``."""
+    thrust source and rotor count). ``trims``: still-air hovers the operator marked, applied
+    as the daemon's bias trim does (:mod:`windd.evaluation.trim_replay`; needs a model).
+    Raises :class:`TruthError` when the truth overlaps no valid tick; partial overlap is
+    scored on the overlap and noted in ``warnings``."""
     prog = progress or Progress(enabled=False)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -77,10 +86,21 @@ def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindMo
     timings["align_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     params = vehicle.estimator_params()
+    applied = []
     with prog.stage("estimating", 0.8, 0.9):
-        est = WindEstimator(params, model).run_batch(samples)
+        if trims:
+            if model is None:
+                raise ValueError("a bias trim needs a model")
+            est, applied = estimate_with_trims(samples, params, model, trims, trim_params)
+        else:
+            est = WindEstimator(params, model).run_batch(samples)
     timings["estimate_s"] = time.perf_counter() - t2
-    res = ReplayResult(log.source, samples, est, timings=timings)
+    res = ReplayResult(log.source, samples, est, timings=timings,
+                       trims=[a.as_dict() for a in applied])
+    for a in applied:
+        if not a.result.accepted or a.from_us is None:
+            res.warnings.append(f"bias trim {a.mark.start_s:g}:{a.mark.end_s:g} s not applied: "
+                                f"{a.result.reason}")
     with prog.stage("variants", 0.9, 0.95):
         for v in variants:
             tv = time.perf_counter()
@@ -126,6 +146,7 @@ def score(res: ReplayResult, vertical_truth: bool = True, min_dir_speed_m_s: flo
         "variants": {name: wind_metrics(w, tw, mask=m, **kw) for name, w in res.variants.items()},
         "variants_by_speed_level": {name: metrics_by_level(w, tw, mask=m, **kw)
                                     for name, w in res.variants.items()},
+        "bias_trims": res.trims,
         "warnings": res.warnings,
     }
     return out
@@ -165,6 +186,10 @@ def write_outputs(res: ReplayResult, out_dir: str | Path, plots: bool = True,
         p = out / f"estimates_{name}.csv"
         _write_csv(p, VARIANT_COLUMNS, estimates_table(res.estimates.time_us, w),
                    ["%.6f"] + ["%.5f"] * 4 + ["%.3f"])
+        paths.append(p)
+    if res.trims:
+        p = out / "trims.json"
+        p.write_text(json.dumps(res.trims, indent=2) + "\n", encoding="utf-8")
         paths.append(p)
     if res.metrics is not None:
         p = out / "metrics.json"
