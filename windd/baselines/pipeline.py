@@ -102,19 +102,8 @@ class BaselineEstimator:
         wind = np.full((n, 3), np.nan)
         air = np.full((n, 3), np.nan)
         if len(idx):
-            dcm = frames.quat_to_dcm_batch(np.asarray(b.q, float)[idx])
-            thrust = p.thrust.total_batch(np.asarray(b.thrust, float)[idx])
-            raw = front_end_batch(self.map.front_end, dcm, np.asarray(b.accel_b, float)[idx],
-                                  thrust, p.mass_kg)
+            dcm, x, v_f, bounds = self._filtered(b, idx, flags)
             vel = np.asarray(b.vel_n, float)[idx]
-            starts = (flags[idx] & int(EstimateFlag.RESET)) != 0
-            bounds = np.append(np.flatnonzero(starts), len(idx))
-            alpha = self._fe.alpha
-            x = np.empty_like(raw)
-            v_f = np.empty_like(vel)
-            for s0, s1 in itertools.pairwise(bounds):
-                x[s0:s1] = first_order_batch(raw[s0:s1], alpha)
-                v_f[s0:s1] = first_order_batch(vel[s0:s1], alpha)
             ar_h = self.map.air_rel_n(x, dcm, v_f)
             speed = np.hypot(ar_h[:, 0], ar_h[:, 1])
             xin = ar_h + v_f[:, :2] if p.lag_matching else ar_h
@@ -130,6 +119,37 @@ class BaselineEstimator:
         nan = np.full(n, np.nan)
         return EstimateBatch(np.asarray(b.time_us, np.int64).copy(), wind, air, core.force_c,
                              nan, nan.copy(), flags, valid)
+
+    def _filtered(self, b: SampleBatch, idx: np.ndarray, flags: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """DCMs (M, 3, 3), filtered front end (M, 3) and velocity (M, 3) at the usable ticks
+        ``idx``, and the bounds of their reset segments."""
+        p = self.params
+        dcm = frames.quat_to_dcm_batch(np.asarray(b.q, float)[idx])
+        thrust = p.thrust.total_batch(np.asarray(b.thrust, float)[idx])
+        raw = front_end_batch(self.map.front_end, dcm, np.asarray(b.accel_b, float)[idx],
+                              thrust, p.mass_kg)
+        vel = np.asarray(b.vel_n, float)[idx]
+        starts = (flags[idx] & int(EstimateFlag.RESET)) != 0
+        bounds = np.append(np.flatnonzero(starts), len(idx))
+        alpha = self._fe.alpha
+        x = np.empty_like(raw)
+        v_f = np.empty_like(vel)
+        for s0, s1 in itertools.pairwise(bounds):
+            x[s0:s1] = first_order_batch(raw[s0:s1], alpha)
+            v_f[s0:s1] = first_order_batch(vel[s0:s1], alpha)
+        return dcm, x, v_f, bounds
+
+    def front_end(self, b: SampleBatch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The map's inputs over ``b``: usable tick indices (M,), filtered front-end
+        quantity (M, 3) and DCMs (M, 3, 3) — what :meth:`run` feeds the map."""
+        core = self._core.run_batch(b)
+        flags = core.flags.astype(np.int64)
+        idx = np.flatnonzero((flags & int(EstimateFlag.INPUT_INVALID)) == 0)
+        if not len(idx):
+            return idx, np.zeros((0, 3)), np.zeros((0, 3, 3))
+        dcm, x, _, _ = self._filtered(b, idx, flags)
+        return idx, x, dcm
 
     # -- streaming -----------------------------------------------------------------------
     def step(self, s: Sample) -> Estimate:
