@@ -109,3 +109,30 @@ def test_observer_noise_in_range_for_other_seeds(seed: int) -> None:
     rec = fly("indoor-hover", seed=seed, rate_hz=50.0, duration_s=60.0)
     sd = _dob_error(rec, str(AIRFRAMES["m300"].vehicle_file), 13.0).std(axis=0)
     assert np.all(sd > 0.07) and np.all(sd < 0.35), sd
+
+
+def test_the_attitude_estimate_takes_part_of_the_accel_offset_as_tilt(monkeypatch) -> None:
+    """An EKF levelled on the accelerometer reads a forward offset b as nose-up pitch b/g
+    and a leftward one as right roll (a share κ of it)."""
+    import dataclasses
+
+    from windd.sim import airframes
+
+    base = airframes.AIRFRAMES["m300"]
+    spec = dataclasses.replace(base.sensors, accel_bias_unit=(0.3, -0.2, 0.0), accel_bias=0.0,
+                               accel_bias_gm=0.0, tilt_err_const_deg=0.0,
+                               tilt_err_gm_deg=(0.0, 0.0))
+    monkeypatch.setitem(airframes.AIRFRAMES, "m300",
+                        dataclasses.replace(base, sensors=spec))
+    rec = fly("indoor-hover", rate_hz=20.0, duration_s=20.0)
+    r_est, r_true = quat_to_dcm_batch(rec["q"]), quat_to_dcm_batch(rec["true_q"])
+    # tilt error about north (roll-like) and east (pitch-like): R_err = R_est R_trueᵀ
+    r_err = np.einsum("nij,nkj->nik", r_est, r_true)
+    theta_n, theta_e = r_err[:, 2, 1].mean(), -r_err[:, 2, 0].mean()
+    k = spec.tilt_from_accel_bias / G0
+    assert rec["true_yaw"].std() < 0.01 and abs(rec["true_yaw"].mean()) < 0.01  # nose north
+    assert theta_e == pytest.approx(k * 0.3, rel=0.05)      # forward offset: nose-up
+    assert theta_n == pytest.approx(k * 0.2, rel=0.05)      # leftward offset: roll right
+    # nose-up: the body z axis (down) leans forward, north at this heading
+    dz = r_est[:, 0, 2].mean() - r_true[:, 0, 2].mean()
+    assert dz == pytest.approx(math.sin(k * 0.3), rel=0.05)

@@ -36,8 +36,15 @@ class SensorSpec:
     σ ``accel_bias_gm``, τ ``accel_bias_tau_s``). A calibrated, warmed-up MEMS IMU repeats to
     ~1 mg between power cycles; an unbounded random walk would have it wander without limit.
     Attitude error: constant N(0, σ) plus a Gauss-Markov part (σ, τ s) for tilt
-    (roll, pitch) and yaw, in degrees. Velocity/position: white noise, first-order lag τ,
-    and a slow Gauss-Markov error. ESC: RPM noise, quantum (RPM), internal update rate.
+    (roll, pitch) and yaw, in degrees, plus the tilt the estimator takes from the
+    accelerometer's offset: an EKF (PX4 EKF2, ArduPilot EKF3) levels its initial attitude on
+    the accelerometer, and with GNSS velocity alone a horizontal accelerometer offset b and a
+    tilt error b/g are the same observable in unaccelerated flight — it learns them apart
+    only as the vehicle yaws or accelerates. A share ``tilt_from_accel_bias`` of the current
+    horizontal offset (turned into NED with the heading) appears as tilt, followed with time
+    constant ``tilt_from_accel_tau_s`` when the heading changes. Velocity/position: white
+    noise, first-order lag τ, and a slow Gauss-Markov error. ESC: RPM noise, quantum (RPM),
+    internal update rate.
     """
 
     accel_white: tuple[float, float, float] = (0.05, 0.05, 0.07)
@@ -52,6 +59,8 @@ class SensorSpec:
     tilt_err_const_deg: float = 0.15
     tilt_err_gm_deg: tuple[float, float] = (0.10, 0.22)
     tilt_err_tau_s: float = 20.0
+    tilt_from_accel_bias: float = 0.8
+    tilt_from_accel_tau_s: float = 30.0
     yaw_err_const_deg: float = 1.0
     yaw_err_gm_deg: float = 0.8
     yaw_err_tau_s: float = 60.0

@@ -5,7 +5,8 @@
   ∝ (mean rotor speed / hover speed)², a constant bias and a bias random walk; gyro with
   noise and bias.
 * ATTITUDE: the true attitude rotated by a slowly varying estimator error (tilt about the
-  NED north/east axes, heading about down): R_est = R_err R_true.
+  NED north/east axes, heading about down): R_est = R_err R_true; the tilt part includes
+  the share of the accelerometer's horizontal offset an EKF takes as tilt (SensorSpec).
 * LOCAL_POSITION_NED: position and velocity through first-order lags (the EKF's), a slow
   Gauss-Markov error and white noise.
 * ESC telemetry: RPM sampled at the ESC's own update rate, with noise, quantised to the
@@ -152,6 +153,8 @@ class SensorSuite:
         self._used_ah = 0.0
         self._last_esc_t = 0.0
         self.capacity_ah = 11.87 if af.battery_cells >= 12 else 5.0
+        self._tilt_b: list[float] | None = None  # tilt taken from the accel offset (rad)
+        self._tilt_b_t = 0.0
 
     def update(self) -> None:
         """Per-physics-step filter states (accelerometer LPF, estimator lags)."""
@@ -199,9 +202,30 @@ class SensorSuite:
         temp = sp.imu_temp_c + 0.5 * math.sin(t / 300.0)
         return ImuReading(time_us, acc, gyro, temp)
 
+    def _tilt_from_bias(self, t: float) -> list[float]:
+        """The estimator's tilt error (about north, east; rad) from the accelerometer's
+        horizontal offset: θ × (0, 0, g) = κ b_NED, i.e. θ_N = −κ b_E/g, θ_E = κ b_N/g
+        (a forward offset reads as nose-up), followed with τ ``tilt_from_accel_tau_s``."""
+        sp, d = self.spec, self.dyn
+        bx, by = self.slow_at(t, 3, 5)
+        yaw = math.atan2(2 * (d.qw * d.qz + d.qx * d.qy), 1 - 2 * (d.qy * d.qy + d.qz * d.qz))
+        c, s = math.cos(yaw), math.sin(yaw)
+        k = sp.tilt_from_accel_bias / G0
+        target = [-k * (s * bx + c * by), k * (c * bx - s * by)]
+        if self._tilt_b is None:  # aligned at power-on
+            self._tilt_b = target
+        else:
+            a = 1.0 - math.exp(-max(t - self._tilt_b_t, 0.0) / sp.tilt_from_accel_tau_s)
+            self._tilt_b = [x + a * (y - x) for x, y in zip(self._tilt_b, target, strict=True)]
+        self._tilt_b_t = t
+        return self._tilt_b
+
     def attitude(self, time_us: int, t: float) -> AttitudeReading:
         d = self.dyn
         s = self.slow_at(t, 0, 3)
+        if self.spec.tilt_from_accel_bias:
+            tb = self._tilt_from_bias(t)
+            s = [s[0] + tb[0], s[1] + tb[1], s[2]]
         ew, ex, ey, ez = euler_to_quat(s[0], s[1], s[2])
         tw, tx, ty, tz = d.qw, d.qx, d.qy, d.qz
         # q_est = q_err ⊗ q_true (error applied in NED)
