@@ -10,6 +10,14 @@ Also calibrates windd without a tunnel from the ``pattern-still-air`` (``--truth
 ``pattern-steady-wind`` (``--truth unknown-steady``: the wind is not given) flights and runs
 those models as extra rows (:data:`PATTERN_ROWS`), with each one's ratio to the
 tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios`` in the JSON).
+On the flights that begin with a still-air hover (:data:`TRIM_WINDOWS_S`: the tunnel
+before it starts, the indoor flights' takeoff hover) every method also runs *trimmed* — the
+operator's bias trim over that hover: ``windd replay --bias-trim`` for windd's rows,
+:mod:`windd.baselines.trim` for each baseline — as rows ending in ", still-air trim";
+``windd_beats_baselines_trimmed`` holds the trimmed hybrid against the trimmed baselines,
+``pattern_ratios_trimmed`` the trimmed pattern rows against the trimmed reference, and
+``pattern_ratios_deployment`` the pattern rows as an operator would fly them (trimmed where
+the flight starts in still air, untrimmed outdoors).
 Prints one table per experiment — rows: windd scalar TPS, windd vector TPS, windd vector
 without lag matching, windd hybrid TPS, the pattern rows, each baseline, the paper's
 published rows — with mean ± SD over the seeds, then (last line) one JSON object with every
@@ -58,6 +66,7 @@ from windd.baselines import (
     map_from_dict,
     training_set,
 )
+from windd.baselines.trim import TrimmedMap, baseline_trim
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.alignment import align_batch, tick_times
 from windd.core.estimator import WindEstimator
@@ -76,11 +85,26 @@ QUICK_DURATION_S = {"outdoor-hover": 120.0, "outdoor-circle": 90.0, "outdoor-fre
 TUNNEL_LEVELS = (0.0, 1.0, 5.0, 9.0, 10.0)
 TUNNEL_FROM_DEG = 180.0  # the tunnel blows towards north: from the south
 SKIP_S = 5.0             # estimates in the first seconds of a log are not scored
+TRIM_WINDOWS_S = {"tunnel-validation": (3.0, 19.0), "indoor-figure8": (3.0, 19.0),
+                  "indoor-translation": (3.0, 19.0)}
+"""Validation flights that begin with a still-air hover (the tunnel off; indoors: the
+simulator's TAKEOFF_HOVER_S) and the mark of it (s after the log's first tick) the trimmed
+rows use: ``windd replay --bias-trim`` for windd, :mod:`windd.baselines.trim` for the
+baselines — the same information for every method."""
+TRIM_SETTLE_S = 5.0
+"""On a flight with a trim window every row, trimmed or not, is scored from this long after
+the mark's end (the same ticks for all; the filters have forgotten the switch)."""
+TRIM = ", still-air trim"
+"""Suffix of a trimmed row's name."""
 WINDD_ROWS = {           # row name → (form, lag matching)
     "windd scalar TPS": ("scalar", True),
     "windd vector TPS": ("vector", True),
     "windd vector TPS, no lag matching": ("vector", False),
     "windd hybrid TPS": ("hybrid", True),
+}
+TRIMMED_WINDD_ROWS = {   # row → (form, which model: "tunnel" or a pattern scenario)
+    "windd hybrid TPS" + TRIM: ("hybrid", "tunnel"),
+    "windd vector TPS" + TRIM: ("vector", "tunnel"),
 }
 REFERENCE_ROW = "windd vector TPS"
 """The tunnel-calibrated row the pattern rows (also vector TPS) are measured against."""
@@ -235,13 +259,16 @@ def _variant_vehicle(base: Path, form: str, lag: bool, out: Path) -> Path:
 
 
 def _windd_estimates(vehicle_path: Path, model_path: Path, d: Path, f: Flight, form: str,
-                     lag: bool, work: Path) -> tuple[np.ndarray, np.ndarray]:
-    """windd's wind (N, 3) and validity (N,) on the flight's ticks."""
+                     lag: bool, work: Path, trim_s: tuple[float, float] | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """windd's wind (N, 3) and validity (N,) on the flight's ticks; ``trim_s``: a still-air
+    mark (s, log time base) for ``windd replay --bias-trim``."""
     vpath = _variant_vehicle(vehicle_path, form, lag, work / f"vehicle-{form}-{int(lag)}.yaml")
     if _have("replay"):
-        out = work / f"replay-{form}-{int(lag)}"
+        out = work / f"replay-{form}-{int(lag)}{'-trim' if trim_s else ''}"
+        extra = ["--bias-trim", f"{trim_s[0]:.3f}:{trim_s[1]:.3f}"] if trim_s else []
         r = _windd("replay", "--vehicle", str(vpath), "--model", str(model_path), "--log",
-                   str(d / "flight.tlog"), "--out", str(out))
+                   str(d / "flight.tlog"), "--out", str(out), "--no-plots", *extra)
         if r.returncode != 0:
             raise RuntimeError(f"windd replay failed ({r.returncode}): {r.stderr[-800:]}")
         head, e = _csv(out / "estimates.csv")
@@ -251,15 +278,24 @@ def _windd_estimates(vehicle_path: Path, model_path: Path, d: Path, f: Flight, f
         i = np.clip(np.searchsorted(t, f.t_s - 1e-4), 0, len(t) - 1)
         same = np.abs(t[i] - f.t_s) < 1e-3
         return np.where(same[:, None], w[i], np.nan), valid[i] & same
+    if trim_s:
+        raise RuntimeError("a trimmed row needs windd replay")
     vehicle = load_vehicle(vpath)
     est = WindEstimator(vehicle.estimator_params(), load_model(model_path, vehicle.name))
     out_b = est.run_batch(f.batch)
     return out_b.wind_n, out_b.valid
 
 
+def score_from_s(scenario: str) -> float:
+    """Seconds after a flight's first tick from which it is scored."""
+    w = TRIM_WINDOWS_S.get(scenario)
+    return w[1] + TRIM_SETTLE_S if w else SKIP_S
+
+
 def score(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> dict:
     """The paper's figures for one scenario and method."""
-    sel = valid & np.isfinite(wind[:, :2]).all(axis=1) & (f.t_s >= f.t_s[0] + SKIP_S)
+    sel = (valid & np.isfinite(wind[:, :2]).all(axis=1)
+           & (f.t_s >= f.t_s[0] + score_from_s(scenario)))
     res: dict = {}
     if scenario == "tunnel-validation":
         speed = np.hypot(f.wind_true[:, 0], f.wind_true[:, 1])
@@ -297,7 +333,9 @@ def calibrate_pattern(vehicle_path: Path, d: Path, truth: str, model_path: Path)
 def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: str, d: Path,
              work: Path, extra_models: dict[str, Path] | None = None) -> dict:
     """Every method's figures on one validation flight; ``extra_models``: row → model file,
-    run as windd vector TPS with lag matching."""
+    run as windd vector TPS with lag matching. On a flight with a trim window
+    (:data:`TRIM_WINDOWS_S`) also the trimmed rows: windd's and each baseline's."""
+    pattern_models = {PATTERN_ROWS[row][0]: p for row, p in (extra_models or {}).items()}
     vehicle = load_vehicle(vehicle_path)
     f = load_flight(vehicle, d)
     work.mkdir(parents=True, exist_ok=True)
@@ -314,7 +352,31 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
     for md in maps:
         est = BaselineEstimator(params, map_from_dict(md)).run(f.batch)
         out[est_name(md)] = score(scenario, f, est.wind_n, est.valid)
+    window = TRIM_WINDOWS_S.get(scenario)
+    if window is None:
+        return out
+    t0 = f.t_s[0]
+    mark = (t0 + window[0], t0 + window[1])
+    models = {"tunnel": model_path, **{sc: p for sc, p in (pattern_models or {}).items()}}
+    for row, (form, which) in trimmed_windd_rows(extra_models).items():
+        sub = work / f"trim-{which}"
+        sub.mkdir(exist_ok=True)
+        w, v = _windd_estimates(vehicle_path, models[which], d, f, form, True, sub, mark)
+        out[row] = score(scenario, f, w, v)
+    for md in maps:
+        base = BaselineEstimator(params, map_from_dict(md))
+        trim = baseline_trim(base, f.batch, int(mark[0] * 1e6), int(mark[1] * 1e6))
+        est = BaselineEstimator(params, TrimmedMap(base.map, tuple(trim))).run(f.batch)
+        out[est_name(md) + TRIM] = score(scenario, f, est.wind_n, est.valid)
     return out
+
+
+def trimmed_windd_rows(extra_models: dict[str, Path] | None) -> dict[str, tuple[str, str]]:
+    """The trimmed windd rows: :data:`TRIMMED_WINDD_ROWS` and each pattern row given."""
+    rows = dict(TRIMMED_WINDD_ROWS)
+    for row in extra_models or {}:
+        rows[row + TRIM] = ("vector", PATTERN_ROWS[row][0])
+    return rows
 
 
 def est_name(md: dict) -> str:
@@ -373,9 +435,15 @@ def _table(title: str, header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def render(agg: dict, methods: list[str], scenarios: list[str]) -> str:
+def render(agg: dict, all_methods: list[str], scenarios: list[str]) -> str:
+    """The tables; each lists the rows that have figures for its scenario."""
     out = []
     g = lambda m, *ks: _get(agg, m, *ks)  # noqa: E731
+
+    def rows_for(sc: str) -> list[str]:
+        return [m for m in all_methods if g(m, sc) is not None]
+
+    methods = rows_for("tunnel-validation")
     if "tunnel-validation" in scenarios:
         hdr = ["method"] + [f"{v:g} m/s {q}" for v in TUNNEL_LEVELS for q in ("v", "θ°")]
         rows = [[m] + [_fmt(g(m, "tunnel-validation", f"{v:g}", k), nd)
@@ -392,7 +460,7 @@ def render(agg: dict, methods: list[str], scenarios: list[str]) -> str:
         hdr = ["method", "anem v RMSE", "r", "anem θ RMSE", "r", "vehicle v RMSE", "r",
                "vehicle θ RMSE", "r"]
         rows = []
-        for m in methods:
+        for m in rows_for(sc):
             row = [m]
             for ref in ("anemometer", "vehicle"):
                 for k, nd in (("speed_rmse", 2), ("speed_r", 2), ("dir_rmse", 1),
@@ -409,7 +477,7 @@ def render(agg: dict, methods: list[str], scenarios: list[str]) -> str:
             continue
         hdr = ["method", "horizontal RMSE", "direction RMSE", "vertical RMSE"]
         rows = [[m, _fmt(g(m, sc, "speed_rmse")), _fmt(g(m, sc, "dir_rmse"), 1),
-                 _fmt(g(m, sc, "vert_rmse"))] for m in methods]
+                 _fmt(g(m, sc, "vert_rmse"))] for m in rows_for(sc)]
         rows += [[p, _pfmt(v[0]), _pfmt(v[1], 1), _pfmt(v[2])] for p, v in PAPER[sc].items()]
         out.append(_table(f"{title}: RMSE (m/s, deg)", hdr, rows))
     if "outdoor-free" in scenarios:
@@ -417,7 +485,8 @@ def render(agg: dict, methods: list[str], scenarios: list[str]) -> str:
         rows = [[m, _fmt(g(m, "outdoor-free", "anemometer", "speed_rmse")),
                  _fmt(g(m, "outdoor-free", "anemometer", "dir_rmse"), 1),
                  _fmt(g(m, "outdoor-free", "vehicle", "speed_rmse")),
-                 _fmt(g(m, "outdoor-free", "vehicle", "dir_rmse"), 1)] for m in methods]
+                 _fmt(g(m, "outdoor-free", "vehicle", "dir_rmse"), 1)]
+                for m in rows_for("outdoor-free")]
         for p, trials in PAPER["outdoor-free"].items():
             dyn = np.array(trials[2:])
             rows.append([f"{p}, trials 3-5", f"{dyn[:, 0].mean():.2f}±{dyn[:, 0].std(ddof=1):.2f}",
@@ -444,8 +513,8 @@ def _undefined(key: str) -> bool:
     return key.endswith("dir_rmse") and any(key.startswith(p + "/") for p in STILL_AIR)
 
 
-def pattern_ratios(agg: dict, scenarios: list[str], per_seed: list[dict] | None = None
-                   ) -> dict:
+def pattern_ratios(agg: dict, scenarios: list[str], per_seed: list[dict] | None = None,
+                   suffix: str = "") -> dict:
     """Per pattern row: RMSE figure → (row mean / reference mean), the worst ratio, the
     allowed ratio and whether every figure is within it.
 
@@ -459,10 +528,13 @@ def pattern_ratios(agg: dict, scenarios: list[str], per_seed: list[dict] | None 
     calibration can learn; a ratio of two such means over 3 seeds swings by ±50 % with
     the draw. The test still fails wherever the row is worse consistently over the seeds
     (the excess larger than its own spread). ``noise_floor`` lists the figures that are
-    within only by this clause, ``worst_ratio`` stays the plain worst ratio of means."""
+    within only by this clause, ``worst_ratio`` stays the plain worst ratio of means.
+    ``suffix`` (:data:`TRIM`): the trimmed pattern rows against the trimmed reference."""
     out: dict = {}
-    ref = agg.get(REFERENCE_ROW, {})
-    for row, (_, _, allowed) in PATTERN_ROWS.items():
+    ref_row = REFERENCE_ROW + suffix
+    ref = agg.get(ref_row, {})
+    for base_row, (_, _, allowed) in PATTERN_ROWS.items():
+        row = base_row + suffix
         ratios, floor = {}, []
         for (sc, *path), val in _leaves(agg.get(row, {})).items():
             if sc not in scenarios or not path or not path[-1].endswith("rmse"):
@@ -473,9 +545,12 @@ def pattern_ratios(agg: dict, scenarios: list[str], per_seed: list[dict] | None 
                     or not math.isfinite(val[0]) or not math.isfinite(mine[0])):
                 continue
             ratios[key] = val[0] / mine[0] if mine[0] > 0 else math.inf
-            if ratios[key] > allowed and _excess_within_se(per_seed, row, sc, path, allowed):
+            if ratios[key] > allowed and _excess_within_se(per_seed, row, ref_row, sc, path,
+                                                           allowed):
                 floor.append(key)
         worst = max(ratios, key=ratios.get) if ratios else None
+        if row not in agg:
+            continue
         out[row] = {"allowed": allowed, "ratios": ratios, "worst": worst,
                     "worst_ratio": ratios[worst] if worst else None, "noise_floor": floor,
                     "within": bool(ratios) and all(r <= allowed or k in floor
@@ -483,15 +558,15 @@ def pattern_ratios(agg: dict, scenarios: list[str], per_seed: list[dict] | None 
     return out
 
 
-def _excess_within_se(per_seed: list[dict] | None, row: str, sc: str, path: list[str],
-                      allowed: float) -> bool:
+def _excess_within_se(per_seed: list[dict] | None, row: str, ref_row: str, sc: str,
+                      path: list[str], allowed: float) -> bool:
     """mean(d) ≤ SD(d)/√n for d_s = row_s − allowed × ref_s (see :func:`pattern_ratios`);
     False without per-seed results or with fewer than 2 seeds that have both."""
     if not per_seed:
         return False
     d = []
     for r in per_seed:
-        a, b = _get(r.get(row, {}), sc, *path), _get(r.get(REFERENCE_ROW, {}), sc, *path)
+        a, b = _get(r.get(row, {}), sc, *path), _get(r.get(ref_row, {}), sc, *path)
         if isinstance(a, int | float) and isinstance(b, int | float) and math.isfinite(a) \
                 and math.isfinite(b):
             d.append(a - allowed * b)
@@ -499,6 +574,28 @@ def _excess_within_se(per_seed: list[dict] | None, row: str, sc: str, path: list
         return False
     arr = np.asarray(d)
     return bool(arr.mean() <= arr.std(ddof=1) / math.sqrt(len(arr)))
+
+
+def deployment_ratios(untrimmed: dict, trimmed: dict, trim_scenarios: list[str]) -> dict:
+    """Per pattern row, the ratios as an operator flies it: on the flights that start in
+    still air (``trim_scenarios``) the trimmed row against the trimmed reference, elsewhere
+    the untrimmed ones; ``within`` as :func:`pattern_ratios` (noise floor included)."""
+    out: dict = {}
+    for row, r in untrimmed.items():
+        t = trimmed.get(row + TRIM)
+        if t is None:
+            continue
+        ratios = {k: v for k, v in r["ratios"].items()
+                  if k.split("/")[0] not in trim_scenarios}
+        ratios.update(t["ratios"])
+        floor = [k for k in r["noise_floor"] if k.split("/")[0] not in trim_scenarios]
+        floor += t["noise_floor"]
+        worst = max(ratios, key=ratios.get) if ratios else None
+        out[row] = {"allowed": r["allowed"], "ratios": ratios, "worst": worst,
+                    "worst_ratio": ratios[worst] if worst else None, "noise_floor": floor,
+                    "within": bool(ratios) and all(v <= r["allowed"] or k in floor
+                                                   for k, v in ratios.items())}
+    return out
 
 
 def comparisons(agg: dict, baselines: list[str], scenarios: list[str],
@@ -587,7 +684,10 @@ def main(argv: list[str] | None = None) -> int:
 
     agg = aggregate(per_seed)
     baselines = [map_from_dict(m).name for m in cals[seeds[0]]["maps"]]
-    methods = [*WINDD_ROWS, *(r for r in PATTERN_ROWS if r in agg), *baselines]
+    trimmed = [r for r in agg if r.endswith(TRIM)]
+    methods = [*WINDD_ROWS, *(r for r in PATTERN_ROWS if r in agg), *baselines,
+               *(r for r in trimmed if r.startswith("windd")),
+               *(r for r in trimmed if not r.startswith("windd"))]
     print(f"windd accuracy benchmark: {len(seeds)} seed(s), "
           f"{'quick' if args.quick else 'full'}; calibration {', '.join(cal)}; "
           f"windd path: {cals[seeds[0]]['windd_path']}; mean ± SD over seeds\n")
@@ -603,12 +703,28 @@ def main(argv: list[str] | None = None) -> int:
     for row, lo in losses_by_row.items():
         if row != COMPARED_ROW:
             print(f"({row}: loses {len(lo)})")
+    trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
+    beats_t = comparisons(agg, [b + TRIM for b in baselines], trim_sc, COMPARED_ROW + TRIM)
+    losses_t = sorted(f"{k} vs {b}" for k, v in beats_t.items() for b, ok in v.items() if not ok)
+    if beats_t:
+        print(f"with the still-air trim ({', '.join(trim_sc)}; every method trimmed): "
+              f"{COMPARED_ROW + TRIM} beats every trimmed baseline on "
+              f"{sum(all(v.values()) for v in beats_t.values())} of {len(beats_t)} RMSE figures"
+              + (f"; loses: {', '.join(losses_t)}" if losses_t else ""))
     ratios = pattern_ratios(agg, scenarios, per_seed) if patterns else {}
-    for row, r in ratios.items():
-        floor = (f"; beyond it only within one standard error over the seeds: "
-                 f"{', '.join(r['noise_floor'])}" if r["noise_floor"] else "")
-        print(f"{row}: worst ratio to {REFERENCE_ROW} {r['worst_ratio']:.2f} ({r['worst']}), "
-              f"allowed {r['allowed']:.2f}{floor}: {'within' if r['within'] else 'NOT within'}")
+    ratios_t = pattern_ratios(agg, trim_sc, per_seed, TRIM) if patterns else {}
+    for rs, ref_row in ((ratios, REFERENCE_ROW), (ratios_t, REFERENCE_ROW + TRIM)):
+        for row, r in rs.items():
+            floor = (f"; beyond it only within one standard error over the seeds: "
+                     f"{', '.join(r['noise_floor'])}" if r["noise_floor"] else "")
+            print(f"{row}: worst ratio to {ref_row} {r['worst_ratio']:.2f} ({r['worst']}), "
+                  f"allowed {r['allowed']:.2f}{floor}: "
+                  f"{'within' if r['within'] else 'NOT within'}")
+    deploy = deployment_ratios(ratios, ratios_t, trim_sc)
+    for row, r in deploy.items():
+        print(f"{row}, trimmed where the flight starts in still air: worst ratio "
+              f"{r['worst_ratio']:.2f} ({r['worst']}), allowed {r['allowed']:.2f}: "
+              f"{'within' if r['within'] else 'NOT within'}")
     print(json.dumps(_clean({
         "seeds": seeds, "quick": args.quick, "scenarios": scenarios, "calibration": list(cal),
         "windd_path": cals[seeds[0]]["windd_path"],
@@ -617,6 +733,8 @@ def main(argv: list[str] | None = None) -> int:
         "results": agg, "paper": PAPER, "windd_beats_baselines": beats,
         "windd_losses": losses, "windd_losses_by_row": losses_by_row,
         "pattern_ratios": ratios,
+        "windd_beats_baselines_trimmed": beats_t, "windd_losses_trimmed": losses_t,
+        "pattern_ratios_trimmed": ratios_t, "pattern_ratios_deployment": deploy,
     })))
     if tmp is not None:
         tmp.cleanup()

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -117,3 +118,44 @@ def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error(
     # without the per-seed results only the ratio of means counts
     per = seeds([0.50, 0.10, 0.93], [0.26, 0.22, 1.47])
     assert not ba.pattern_ratios(ba.aggregate(per), ["tunnel-validation"])[still]["within"]
+
+
+def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_still_air() -> None:
+    sys.path.insert(0, str(ROOT / "tools"))
+    import bench_accuracy as ba
+
+    still, _ = list(ba.PATTERN_ROWS)
+    ref, ref_t = ba.REFERENCE_ROW, ba.REFERENCE_ROW + ba.TRIM
+    agg = {ref: {"indoor-figure8": {"vert_rmse": [0.05, 0]},
+                 "outdoor-hover": {"vehicle": {"speed_rmse": [0.20, 0]}}},
+           still: {"indoor-figure8": {"vert_rmse": [0.08, 0]},      # 1.6× untrimmed
+                   "outdoor-hover": {"vehicle": {"speed_rmse": [0.21, 0]}}},
+           ref_t: {"indoor-figure8": {"vert_rmse": [0.040, 0]}},
+           still + ba.TRIM: {"indoor-figure8": {"vert_rmse": [0.042, 0]}}}
+    untrimmed = ba.pattern_ratios(agg, ["indoor-figure8", "outdoor-hover"])
+    trimmed = ba.pattern_ratios(agg, ["indoor-figure8"], None, ba.TRIM)
+    assert not untrimmed[still]["within"]
+    assert set(trimmed) == {still + ba.TRIM}
+    assert abs(trimmed[still + ba.TRIM]["ratios"]["indoor-figure8/vert_rmse"] - 1.05) < 1e-9
+    deploy = ba.deployment_ratios(untrimmed, trimmed, ["indoor-figure8"])[still]
+    assert deploy["within"]
+    assert set(deploy["ratios"]) == {"indoor-figure8/vert_rmse", "outdoor-hover/vehicle/speed_rmse"}
+    assert abs(deploy["ratios"]["outdoor-hover/vehicle/speed_rmse"] - 1.05) < 1e-9
+
+
+def test_every_trim_window_lies_in_the_flights_still_air_start() -> None:
+    """The trimmed rows' marks are still-air hovers in the simulated flights: no mean wind
+    and no commanded motion from the start to the mark's end."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import bench_accuracy as ba
+
+    from windd.sim.scenarios import SCENARIOS
+
+    for sc, (a, z) in ba.TRIM_WINDOWS_S.items():
+        assert sc in ba.VALIDATION and 0 < a < z
+        setup = SCENARIOS[sc].build(0)
+        w = setup.wind
+        for t in np.linspace(0.0, z, 40):
+            assert np.interp(t, w.knots_t, w.knots_speed) == 0.0, (sc, t)
+            vel = setup.trajectory.setpoint(t)[3:6]  # (p, v, a, yaw, yaw rate)
+            assert np.abs(vel).max() == 0.0, (sc, t)

@@ -147,15 +147,21 @@ def _still_hover(seed: int, duration: float) -> ScenarioSetup:
     return ScenarioSetup(WindSpec(), b.build(), HOVER_P, 0.0)
 
 
+TAKEOFF_HOVER_S = 20.0
+"""Still-air hover at the start of the indoor flights (s): where an operator marks the
+bias trim (``windd trim``), as tools/bench_accuracy.py's trimmed rows do."""
+
+
 def _figure8(seed: int, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -1.5)
-    b = Builder(p0, 0.0).hold(8.0).figure8(duration - 16.0, 4.0, 4.0, 30.0).hold(8.0)
+    b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S).figure8(duration - TAKEOFF_HOVER_S - 8.0, 4.0,
+                                                      4.0, 30.0).hold(8.0)
     return ScenarioSetup(WindSpec(), b.build(), p0, 0.0)
 
 
 def _translation(seed: int, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -2.0)
-    b = Builder(p0, 0.0).hold(5.0)
+    b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S)
     for axis, dist, v, a in ((0, 12.0, 5.0, 3.0), (1, 12.0, 5.0, 3.0), (2, -5.0, 2.5, 2.0)):
         p1 = list(p0)
         p1[axis] += dist
@@ -275,12 +281,13 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              120.0, False, "validation", _still_hover),
     Scenario("indoor-figure8",
              "Indoor, still air: horizontal figure-eight 8 m x 4 m, 30 s per loop, heading "
-             "along the path (low speed, changing heading). Validation.",
-             130.0, False, "validation", _figure8),
+             "along the path (low speed, changing heading), after a 20 s hover. Validation.",
+             142.0, False, "validation", _figure8),
     Scenario("indoor-translation",
              "Indoor, still air: fast accelerate-decelerate translations along x and y "
-             "(12 m, 5 m/s, 3 m/s^2) and z (5 m, 2.5 m/s), twice each. Validation.",
-             110.0, False, "validation", _translation),
+             "(12 m, 5 m/s, 3 m/s^2) and z (5 m, 2.5 m/s), twice each, after a 20 s hover. "
+             "Validation.",
+             125.0, False, "validation", _translation),
     Scenario("outdoor-circle",
              "Outdoor circles (radius 5 m, 2.5 m/s, heading tangent) in natural wind; ground "
              "anemometer 6 m from the centre. Validation.",
