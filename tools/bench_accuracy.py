@@ -1,6 +1,6 @@
 """Accuracy benchmark against the paper's section V tables, on the simulated vehicle.
 
-    python tools/bench_accuracy.py [--seeds 3] [--quick] [--jobs 2] [--work DIR]
+    python tools/bench_accuracy.py [--seeds 5] [--quick] [--jobs 2] [--work DIR]
 
 Per seed: fly the simulator's calibration scenarios (``windd sim``), calibrate windd
 (``windd calibrate``) and the baselines (windd.baselines, on the same logs and truth), fly
@@ -623,7 +623,7 @@ def comparisons(agg: dict, baselines: list[str], scenarios: list[str],
 # -- main ----------------------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, default=3, help="number of seeds (0..N-1)")
+    ap.add_argument("--seeds", type=int, default=5, help="number of seeds (0..N-1)")
     ap.add_argument("--quick", action="store_true",
                     help="short calibration sweep and shorter outdoor flights (a test)")
     ap.add_argument("--jobs", type=int, default=2, help="parallel workers")

@@ -55,7 +55,7 @@ def test_lag_matching_helps_in_dynamic_flight(quick: dict) -> None:
 # tunnel level (between calibrated levels 0 and 2) against the polynomial and tilt
 # baselines (vector TPS: those 2 and the outdoor hover's direction against the polynomial).
 # Issue 5 asks for no loss at all; until then this ratchet keeps the count from growing. The
-# full benchmark (tools/bench_accuracy.py --seeds 3) is the figure of record.
+# full benchmark (tools/bench_accuracy.py --seeds 5) is the figure of record.
 KNOWN_LOSSES = 2
 
 
