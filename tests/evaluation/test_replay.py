@@ -9,25 +9,12 @@ import pytest
 from tests.evaluation import synth
 from windd import synthetic
 from windd.cli import main
-from windd.config import load_vehicle
 from windd.core.telemetry import TelemetryLog
-from windd.core.wind_model import fit_wind_model
 from windd.evaluation.replay import CSV_COLUMNS, replay, write_outputs
 from windd.evaluation.run import stream_log
 from windd.evaluation.truth import load_truth
 from windd.evaluation.variants import VariantContext, available_variants, make_variants
 from windd.model_file import save_model
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle(synth.VEHICLE)
-
-
-@pytest.fixture(scope="module")
-def model(vehicle):
-    return fit_wind_model(synthetic.tunnel_table(yaw_step_deg=20.0, noise=0.05), vehicle.name,
-                          horizontal_input=vehicle.observer.horizontal_input)
 
 
 @pytest.fixture(scope="module")

@@ -7,28 +7,14 @@ import numpy as np
 import pytest
 
 from tests.evaluation import synth
-from windd import synthetic
 from windd.cli import main
-from windd.config import load_vehicle
 from windd.core.estimator import WindEstimator
 from windd.core.telemetry import SampleBatch
-from windd.core.wind_model import fit_wind_model
 from windd.evaluation.replay import replay
 from windd.evaluation.trim_replay import TrimMark, estimate_with_trims
 from windd.model_file import save_model
 
 OFFSET_MS2 = np.array([0.05, -0.04, 0.06])  # accelerometer offset of the "next flight", FRD
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle(synth.VEHICLE)
-
-
-@pytest.fixture(scope="module")
-def model(vehicle):
-    return fit_wind_model(synthetic.tunnel_table(yaw_step_deg=20.0, noise=0.05), vehicle.name,
-                          horizontal_input=vehicle.observer.horizontal_input)
 
 
 def _offset(b: SampleBatch, d: np.ndarray) -> SampleBatch:
