@@ -1,8 +1,9 @@
 """Vehicle and model paths from the daemon's config file, for ``windd replay --config``.
 
-The daemon's loader (``windd.service.config.load_config``, being written on the daemon
-branch) is used when it exists; until then the file is read as YAML and its ``vehicle``
-(a path) and optional ``model`` (a path) keys are taken, relative to the config file.
+The daemon's own loader (``windd.service.config.load_config``) reads the file, so a config
+the daemon would refuse is refused here too, naming the key. Without it (a stripped-down
+install) the file is read as YAML and its ``vehicle`` (a path) and optional ``model`` (a
+path) keys are taken, relative to the config file.
 """
 
 from __future__ import annotations
