@@ -12,7 +12,8 @@ estimators side by side (windd-scalar, windd-vector, windd-nolag, and the baseli
 ``--bias-trim START:END`` (seconds, the log's time base; repeatable) marks a still-air
 hover as ``windd trim start``/``finish`` would on the running daemon: the trim is checked,
 bounded and applied from the end of the mark on (with ``--config``, by the config's
-``bias_trim`` limits); DIR/trims.json says what was applied or why not.
+``bias_trim`` limits); DIR/trims.json says what was applied or why not. The trim applies to
+windd's estimate (estimates.csv), not to the ``--variant`` estimators.
 Exit codes: 0 ok, 2 usage, 65 bad data, 66 missing file, 78 configuration.
 """
 
