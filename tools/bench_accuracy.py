@@ -357,7 +357,7 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
         return out
     t0 = f.t_s[0]
     mark = (t0 + window[0], t0 + window[1])
-    models = {"tunnel": model_path, **{sc: p for sc, p in (pattern_models or {}).items()}}
+    models = {"tunnel": model_path, **pattern_models}
     for row, (form, which) in trimmed_windd_rows(extra_models).items():
         sub = work / f"trim-{which}"
         sub.mkdir(exist_ok=True)
