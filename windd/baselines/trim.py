@@ -17,27 +17,20 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from windd.baselines.pipeline import BaselineEstimator, HorizontalMap
+from windd.core import frames
 from windd.core.telemetry import SampleBatch
 
 BODY_FRONT_ENDS = ("accel",)
 """Front ends measured in the body (FRD); the others are in NED."""
 
 
-def _yaw(dcm: np.ndarray) -> np.ndarray:
-    return np.arctan2(dcm[:, 1, 0], dcm[:, 0, 0])
-
-
-def _rotate_z(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """Each row of ``v`` (M, 3) turned by ``yaw`` (M,) rad about the vertical."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]])
-
-
 def to_trim_frame(front_end: str, x: np.ndarray, dcm: np.ndarray) -> np.ndarray:
     """Front-end quantities (M, 3) in the frame their body-fixed offset is constant in."""
+    x = np.asarray(x, float)
     if front_end in BODY_FRONT_ENDS:
-        return np.asarray(x, float)
-    return _rotate_z(np.asarray(x, float), -_yaw(dcm))
+        return x
+    h = frames.ned_to_heading_batch(x[:, :2], frames.yaw_of_dcm_batch(dcm))
+    return np.column_stack([h, x[:, 2]])
 
 
 def zero_input(hmap: HorizontalMap, start: np.ndarray) -> np.ndarray:
@@ -85,7 +78,8 @@ class TrimmedMap:
     def air_rel_n(self, x: np.ndarray, dcm: np.ndarray, vel_f: np.ndarray) -> np.ndarray:
         s = np.broadcast_to(np.asarray(self.trim, float), np.shape(x))
         if self.front_end not in BODY_FRONT_ENDS:
-            s = _rotate_z(s, _yaw(dcm))
+            h = frames.heading_to_ned_batch(s[:, :2], frames.yaw_of_dcm_batch(dcm))
+            s = np.column_stack([h, s[:, 2]])
         return self.inner.air_rel_n(np.asarray(x, float) - s, dcm, vel_f)
 
     def to_dict(self) -> dict:
