@@ -93,6 +93,11 @@ class _Normals:
         return self.buf[i:i + n]
 
 
+def _yaw_of_quat(qw: float, qx: float, qy: float, qz: float) -> float:
+    """Z-Y-X yaw (rad) of a body→NED quaternion."""
+    return math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+
+
 def _gauss_markov(n: int, dt: float, sigma: float, tau: float,
                   rng: np.random.Generator) -> np.ndarray:
     a = math.exp(-dt / tau)
@@ -208,7 +213,7 @@ class SensorSuite:
         (a forward offset reads as nose-up), followed with τ ``tilt_from_accel_tau_s``."""
         sp, d = self.spec, self.dyn
         bx, by = self.slow_at(t, 3, 5)
-        yaw = math.atan2(2 * (d.qw * d.qz + d.qx * d.qy), 1 - 2 * (d.qy * d.qy + d.qz * d.qz))
+        yaw = _yaw_of_quat(d.qw, d.qx, d.qy, d.qz)
         c, s = math.cos(yaw), math.sin(yaw)
         k = sp.tilt_from_accel_bias / G0
         target = [-k * (s * bx + c * by), k * (c * bx - s * by)]
@@ -237,7 +242,7 @@ class SensorSuite:
             qw, qx, qy, qz = -qw, -qx, -qy, -qz
         roll = math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
         pitch = math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
-        yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        yaw = _yaw_of_quat(qw, qx, qy, qz)
         n = self.n_att.take(3)
         gs = self.spec.gyro_white * 0.3
         gb = self.gyro_bias
