@@ -10,10 +10,12 @@ from tests.calib.pattern_synth import SMALL, pattern_flight
 from tests.evaluation.synth import VEHICLE, write_log, write_truth
 from windd.calib.pattern import PatternSpec
 from windd.calib.unknown_wind import (
+    TURBULENT_CV_M_S,
     IdentifiabilityError,
     fit_steady_wind,
     identifiability_problems,
     parse_unknown_steady,
+    turbulence_warning,
 )
 from windd.cli import main
 from windd.model_file import load_model
@@ -106,7 +108,19 @@ def logs(tmp_path_factory):
                       vertical_speeds_m_s=(1.0,))
     b1, _ = pattern_flight(one, WIND, seed=5)
     write_log(d / "one.csv", b1)
+    bt, _ = pattern_flight(SMALL, _gusty_wind, seed=6)
+    write_log(d / "gusty.csv", bt)
     return d
+
+
+def _gusty_wind(t: np.ndarray) -> np.ndarray:
+    """WIND plus a horizontal perturbation redrawn every 12 s (SD 0.5 m/s per axis): each
+    leg flies through its own mean turbulence, which a constant wind cannot hold."""
+    rng = np.random.default_rng(11)
+    gust = rng.normal(scale=0.5, size=(int(t[-1] // 12.0) + 1, 2))
+    out = np.broadcast_to(WIND, (len(t), 3)).copy()
+    out[:, :2] += gust[(t // 12.0).astype(int)]
+    return out
 
 
 def test_cli_unknown_steady_matches_the_known_truth(logs, capsys) -> None:
@@ -114,8 +128,9 @@ def test_cli_unknown_steady_matches_the_known_truth(logs, capsys) -> None:
     for name, truth in (("known", str(d / "truth.csv")), ("unknown", "unknown-steady")):
         assert main(["calibrate", "--vehicle", str(VEHICLE), "--log", str(d / "wind.csv"),
                      "--truth", truth, "--out", str(d / f"{name}.npz"), "--no-noise-pass"]) == 0
-    out = capsys.readouterr().out
-    assert "wind (estimated, unknown-steady)" in out
+    cap = capsys.readouterr()
+    assert "wind (estimated, unknown-steady)" in cap.out
+    assert "cross-validated residual" not in cap.err  # steady air: no turbulence warning
     known = load_model(d / "known.npz")
     unknown = load_model(d / "unknown.npz")
     w = unknown.meta["unknown_wind_windows"][0]["wind_n"]
@@ -125,6 +140,25 @@ def test_cli_unknown_steady_matches_the_known_truth(logs, capsys) -> None:
     diff = known.predict(f) - unknown.predict(f)
     assert np.sqrt(np.mean(diff[:, :2] ** 2)) < 0.15
     json.dumps(unknown.meta)  # the windows are recorded as plain JSON
+
+
+def test_cli_warns_when_the_legs_carry_turbulence(logs, capsys) -> None:
+    d = logs
+    assert main(["calibrate", "--vehicle", str(VEHICLE), "--log", str(d / "gusty.csv"),
+                 "--truth", "unknown-steady", "--out", str(d / "gusty.npz"),
+                 "--no-noise-pass"]) == 0
+    err = capsys.readouterr().err
+    assert "cross-validated residual" in err and "steadier air" in err
+    m = load_model(d / "gusty.npz")
+    assert m.meta["cv_rms_h_vector"] > TURBULENT_CV_M_S
+    assert any("steadier air" in w for w in m.meta["unknown_wind_warnings"])
+
+
+def test_turbulence_warning_threshold() -> None:
+    sp = np.array([0.0, 2.0, 7.0, 9.0, 10.0])
+    assert turbulence_warning(0.1, sp) is None
+    msg = turbulence_warning(0.35, sp)
+    assert "0.35 m/s" in msg and "rests on 2 leg(s)" in msg
 
 
 def test_cli_refuses_one_heading(logs, capsys) -> None:

@@ -27,6 +27,7 @@ from windd.calib.unknown_wind import (
     fit_steady_wind,
     merge_unidentified,
     parse_unknown_steady,
+    turbulence_warning,
 )
 from windd.config import VehicleConfig
 from windd.core.tps import DEFAULT_LAMBDAS
@@ -139,12 +140,19 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
         model = fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
                                force_bias_sd_n=vehicle.force_bias_sd_n,
                            horizontal_input=vehicle.observer.horizontal_input)
+    if wind_fit is not None:
+        msg = turbulence_warning(float(model.meta["cv_rms_h_vector"]),
+                                 np.hypot(points.ar_c[:, 0], points.ar_c[:, 1]))
+        if msg:
+            wind_fit.warnings.append(msg)
     meta = dict(model.meta)
     meta["calibration_logs"] = [
         {"log": d.log_path, "truth": d.truth.source, "segments": len(d.segments)} for d in logs]
     meta["segment_params"] = {k: getattr(o.segments, k) for k in o.segments.__dataclass_fields__}
     if windows:
         meta["unknown_wind_windows"] = windows
+    if wind_fit is not None and wind_fit.warnings:
+        meta["unknown_wind_warnings"] = list(wind_fit.warnings)
     model = WindModel(**{**{f: getattr(model, f) for f in model.__dataclass_fields__},
                          "meta": meta})
     return CalibrationResult(model, points, logs, coverage_of(points.ar_c), noise_h, noise_v,

@@ -55,6 +55,34 @@ LEVEL_M_S = 0.3
 (they change altitude, and the wind changes with it: shear)."""
 
 
+TURBULENT_CV_M_S = 0.2
+"""An unknown-steady map whose cross-validated residual per axis (m/s) exceeds this is
+flagged (:func:`turbulence_warning`). In still air that residual is the observer's noise and
+the calibration flight's own force drift (0.11–0.13 m/s on the simulator's M300-like); in a
+turbulent wind each leg's target W − v also misses the mean turbulence of the air that leg
+flew through, which a constant (or windowed) wind cannot hold. That error is random per leg,
+so the map is off by about the residual over the square root of the legs near a given
+airspeed — largest at the highest airspeeds, which only the fastest upwind legs reach."""
+
+
+def turbulence_warning(cv_rms_m_s: float, airspeed_m_s: np.ndarray) -> str | None:
+    """A warning (or None) for a map fitted to unknown-steady targets whose cross-validated
+    residual per axis is ``cv_rms_m_s`` (m/s); ``airspeed_m_s`` (P,) the points' horizontal
+    target airspeeds, to say how few legs carry the fastest part of the map."""
+    if not cv_rms_m_s > TURBULENT_CV_M_S:
+        return None
+    sp = np.asarray(airspeed_m_s, float)
+    top = float(sp.max()) if len(sp) else 0.0
+    n_fast = int((sp >= 0.75 * top).sum())
+    return (f"the map's cross-validated residual is {cv_rms_m_s:.2f} m/s per axis (above "
+            f"{TURBULENT_CV_M_S:g}; in still air it is the observer's noise, ≈ 0.1): the legs' "
+            f"targets carry the turbulence each leg flew through, and the map is uncertain by "
+            f"about that residual over the square root of the legs near an airspeed — the "
+            f"fastest quarter ({0.75 * top:.1f}–{top:.1f} m/s) rests on {n_fast} leg(s). "
+            f"Calibrate in steadier air, fly the fast legs again (more headings or a second "
+            f"pass: another --log), or add a still-air calibration (--truth still)")
+
+
 class IdentifiabilityError(InputDataError):
     """The legs cannot separate the wind from the vehicle's airspeed; says what to add."""
 
