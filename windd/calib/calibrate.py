@@ -21,6 +21,7 @@ import numpy as np
 
 from windd.calib.coverage import Coverage, coverage_of
 from windd.calib.dataset import LogData, Points, average_points, prepare_log, target_in_c
+from windd.calib.log_offsets import LogOffsets, align_log_offsets
 from windd.calib.segments import SegmentParams
 from windd.calib.unknown_wind import (
     SteadyWindFit,
@@ -52,6 +53,9 @@ class CalibrationOptions:
     noise_pass: bool = True
     filter_settle_time_constants: float = 3.0
     """Noise pass: skip this many dynamic-filter time constants τ(speed) into a segment."""
+    align_logs: bool = True
+    """Move each log's zero-airspeed force to the logs' common zero before fitting
+    (:mod:`windd.calib.log_offsets`)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,9 @@ class CalibrationResult:
     """Unknown-steady logs: the winds found (see :mod:`windd.calib.unknown_wind`)."""
     wind_windows: list[dict] = field(default_factory=list)
     """Per window: log, span (s), wind (NED m/s), its standard error."""
+    log_offsets: LogOffsets | None = None
+    """The force shift given to each log (None when alignment was off); ``points.f_c`` is
+    after it."""
 
 
 def segment_noise(logs: Sequence[LogData], vehicle: VehicleConfig, model: WindModel,
@@ -128,6 +135,11 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
             f"the yaw to {s.yaw_sd_max_deg}° SD over {s.window_s} s windows, then "
             f"{s.min_duration_s} s after settling; fly longer holds or loosen the thresholds"
         )
+    offsets = None
+    if o.align_logs:
+        f_aligned, offsets = align_log_offsets(points.f_c, points.ar_c, points.log_index,
+                                               [k not in unknown for k in range(len(logs))])
+        points = replace(points, f_c=f_aligned)
     group = points.speed_level
     table = CalibrationTable(points.f_c, points.ar_c, group=group)
     model = fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
@@ -151,12 +163,17 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     meta["segment_params"] = {k: getattr(o.segments, k) for k in o.segments.__dataclass_fields__}
     if windows:
         meta["unknown_wind_windows"] = windows
+    if offsets is not None and offsets.shifted.any():
+        meta["log_force_offsets_n"] = [
+            {"log": d.log_path, "shift_n": [float(x) for x in offsets.shift_n[k]],
+             "zero_points": int(offsets.zero_points[k]), "shifted": bool(offsets.shifted[k])}
+            for k, d in enumerate(logs)]
     if wind_fit is not None and wind_fit.warnings:
         meta["unknown_wind_warnings"] = list(wind_fit.warnings)
     model = WindModel(**{**{f: getattr(model, f) for f in model.__dataclass_fields__},
                          "meta": meta})
     return CalibrationResult(model, points, logs, coverage_of(points.ar_c), noise_h, noise_v,
-                             wind_fit, windows)
+                             wind_fit, windows, offsets)
 
 
 def _solve_unknown_wind(logs: list[LogData], unknown: dict[int, float | None]

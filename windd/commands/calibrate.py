@@ -55,6 +55,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="split longer segments into points of about this length (s)")
     p.add_argument("--no-noise-pass", action="store_true",
                    help="skip the second pass that measures the streaming noise for σ")
+    p.add_argument("--no-align-logs", action="store_true",
+                   help="keep each log's own zero-airspeed force (by default every log with "
+                        "zero-airspeed points is shifted to their common zero)")
     p.set_defaults(func=run)
 
 
@@ -76,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_USAGE
-    opts = CalibrationOptions(segments=seg, form=args.form, noise_pass=not args.no_noise_pass)
+    opts = CalibrationOptions(segments=seg, form=args.form, noise_pass=not args.no_noise_pass,
+                              align_logs=not args.no_align_logs)
     try:
         result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts)
     except FileNotFoundError as exc:
@@ -101,6 +105,13 @@ def run(args: argparse.Namespace) -> int:
 
         for p in write_report(result, args.report):
             print(f"wrote {p}")
+    for w in m.meta.get("log_force_offsets_n", []):
+        x, y, z = w["shift_n"]
+        what = (f"shifted {x:+.3f} {y:+.3f} {z:+.3f} N (x y z, heading frame) to the logs' "
+                f"common zero" if w["shifted"] else "not shifted (no zero-airspeed points "
+                "with a known truth)")
+        print(f"log offset: {Path(w['log']).name}: {what}; {w['zero_points']} zero-airspeed "
+              f"point(s)")
     for w in result.wind_windows:
         n, e, _ = w["wind_n"]
         print(f"wind (estimated, unknown-steady): {Path(w['log']).name} {w['t0_s']:.0f}–"
