@@ -620,6 +620,21 @@ def comparisons(agg: dict, baselines: list[str], scenarios: list[str],
     return out
 
 
+def losses_beyond_noise(per_seed: list[dict], beats: dict, row: str) -> list[str]:
+    """The losses in ``beats`` (:func:`comparisons` of ``row``) that are beyond the seeds'
+    noise: with d_s = row_s − baseline_s on the same validation flights, mean(d) > SD(d)/√n
+    (the rule of :func:`pattern_ratios` with an allowed ratio of 1). A loss within it is a
+    tie at the noise floor — at the tunnel's 0–1 m/s every method's figure is the flight's
+    force offset against its calibration's, ±0.15–0.3 m/s and ±13–21° over seeds."""
+    out = []
+    for key, v in beats.items():
+        sc, *path = key.split("/")
+        for b, ok in v.items():
+            if not ok and not _excess_within_se(per_seed, row, b, sc, path, 1.0):
+                out.append(f"{key} vs {b}")
+    return sorted(out)
+
+
 # -- main ----------------------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -695,8 +710,11 @@ def main(argv: list[str] | None = None) -> int:
     beats = comparisons(agg, baselines, scenarios)
     losses = sorted(f"{k} vs {b}" for k, v in beats.items() for b, ok in v.items() if not ok)
     n_won = sum(all(v.values()) for v in beats.values())
+    beyond = losses_beyond_noise(per_seed, beats, COMPARED_ROW)
     print(f"\n{COMPARED_ROW} beats every baseline on {n_won} of {len(beats)} RMSE figures"
-          + (f"; loses: {', '.join(losses)}" if losses else ""))
+          + (f"; loses: {', '.join(losses)}" if losses else "")
+          + (f" (beyond one standard error of the paired per-seed difference: "
+             f"{', '.join(beyond) or 'none'})" if losses else ""))
     losses_by_row = {row: sorted(f"{k} vs {b}" for k, v in
                                  comparisons(agg, baselines, scenarios, row).items()
                                  for b, ok in v.items() if not ok) for row in WINDD_ROWS}
@@ -706,11 +724,14 @@ def main(argv: list[str] | None = None) -> int:
     trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
     beats_t = comparisons(agg, [b + TRIM for b in baselines], trim_sc, COMPARED_ROW + TRIM)
     losses_t = sorted(f"{k} vs {b}" for k, v in beats_t.items() for b, ok in v.items() if not ok)
+    beyond_t = losses_beyond_noise(per_seed, beats_t, COMPARED_ROW + TRIM)
     if beats_t:
         print(f"with the still-air trim ({', '.join(trim_sc)}; every method trimmed): "
               f"{COMPARED_ROW + TRIM} beats every trimmed baseline on "
               f"{sum(all(v.values()) for v in beats_t.values())} of {len(beats_t)} RMSE figures"
-              + (f"; loses: {', '.join(losses_t)}" if losses_t else ""))
+              + (f"; loses: {', '.join(losses_t)}" if losses_t else "")
+              + (f" (beyond one standard error: {', '.join(beyond_t) or 'none'})"
+                 if losses_t else ""))
     ratios = pattern_ratios(agg, scenarios, per_seed) if patterns else {}
     ratios_t = pattern_ratios(agg, trim_sc, per_seed, TRIM) if patterns else {}
     for rs, ref_row in ((ratios, REFERENCE_ROW), (ratios_t, REFERENCE_ROW + TRIM)):
@@ -731,9 +752,11 @@ def main(argv: list[str] | None = None) -> int:
         "training_points": [cals[s]["points"] for s in seeds],
         "baseline_fits": {s: cals[s]["maps"] for s in seeds},
         "results": agg, "paper": PAPER, "windd_beats_baselines": beats,
-        "windd_losses": losses, "windd_losses_by_row": losses_by_row,
+        "windd_losses": losses, "windd_losses_beyond_noise": beyond,
+        "windd_losses_by_row": losses_by_row,
         "pattern_ratios": ratios,
         "windd_beats_baselines_trimmed": beats_t, "windd_losses_trimmed": losses_t,
+        "windd_losses_trimmed_beyond_noise": beyond_t,
         "pattern_ratios_trimmed": ratios_t, "pattern_ratios_deployment": deploy,
     })))
     if tmp is not None:

@@ -120,6 +120,26 @@ def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error(
     assert not ba.pattern_ratios(ba.aggregate(per), ["tunnel-validation"])[still]["within"]
 
 
+def test_a_loss_is_beyond_noise_only_when_the_paired_difference_is_consistent() -> None:
+    sys.path.insert(0, str(ROOT / "tools"))
+    import bench_accuracy as ba
+
+    row, poly, drag = ba.COMPARED_ROW, "global polynomial (Yu 2024)", "drag coefficients"
+    sc, lv = "tunnel-validation", "0"
+
+    def per(mine: list[float], p: list[float], d: list[float]) -> list[dict]:
+        return [{m: {sc: {lv: {"speed_rmse": x}}} for m, x in ((row, a), (poly, b), (drag, c))}
+                for a, b, c in zip(mine, p, d, strict=True)]
+
+    # against the polynomial windd loses on the mean only by one noisy seed; against the
+    # drag model it loses on every seed
+    seeds = per([0.20, 0.90, 0.30], [0.40, 0.35, 0.35], [0.15, 0.80, 0.25])
+    agg = ba.aggregate(seeds)
+    beats = ba.comparisons(agg, [poly, drag], [sc], row)
+    assert beats == {f"{sc}/{lv}/speed_rmse": {poly: False, drag: False}}
+    assert ba.losses_beyond_noise(seeds, beats, row) == [f"{sc}/{lv}/speed_rmse vs {drag}"]
+
+
 def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_still_air() -> None:
     sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
