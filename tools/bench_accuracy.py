@@ -9,7 +9,8 @@ TPS, lag matching on and off) and the baselines side by side on the same aligned
 Also calibrates windd without a tunnel from the ``pattern-still-air`` (``--truth still``) and
 ``pattern-steady-wind`` (``--truth unknown-steady``: the wind is not given) flights and runs
 those models as extra rows (:data:`PATTERN_ROWS`), with each one's ratio to the
-tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios`` in the JSON).
+tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios`` in the JSON), and from the
+tunnel logs with ``windd calibrate --cv levels`` (:data:`LEVELS_CV_ROW`).
 On the flights that begin with a still-air hover (:data:`TRIM_WINDOWS_S`: the tunnel
 before it starts, the indoor flights' takeoff hover) every method also runs *trimmed* — the
 operator's bias trim over that hover: ``windd replay --bias-trim`` for windd's rows,
@@ -19,11 +20,14 @@ operator's bias trim over that hover: ``windd replay --bias-trim`` for windd's r
 ``pattern_ratios_deployment`` the pattern rows as an operator would fly them (trimmed where
 the flight starts in still air, untrimmed outdoors).
 Prints one table per experiment — rows: windd scalar TPS, windd vector TPS, windd vector
-without lag matching, windd hybrid TPS, the pattern rows, each baseline, the paper's
+without lag matching, windd hybrid TPS, the levels-CV row, the pattern rows, each
+baseline, the paper's
 published rows — with mean ± SD over the seeds, then (last line) one JSON object with every
 figure, the paper's numbers and
 ``windd_beats_baselines`` (per scenario and metric, windd hybrid TPS — :data:`COMPARED_ROW`
-— against each baseline's RMSE; ``windd_losses_by_row`` for every windd row).
+— against each baseline's RMSE; ``windd_losses_by_row`` for every windd row;
+``windd_losses_beyond_noise`` the losses beyond one standard error of the paired per-seed
+difference).
 
 While ``windd calibrate`` / ``windd replay`` are not installed (another branch builds
 them), the same steps run in-process on the core (fit_wind_model on the window-averaged
@@ -102,6 +106,10 @@ WINDD_ROWS = {           # row name → (form, lag matching)
     "windd vector TPS, no lag matching": ("vector", False),
     "windd hybrid TPS": ("hybrid", True),
 }
+LEVELS_CV_ROW = "windd hybrid TPS, λ by leave-one-level-out CV"
+"""The compared row calibrated with ``windd calibrate --cv levels`` (same logs): λ of the
+TPS chosen leaving one speed level out, which sees each level's share of the calibration
+flight's force drift as error instead of structure."""
 TRIMMED_WINDD_ROWS = {   # row → (form, which model: "tunnel" or a pattern scenario)
     "windd hybrid TPS" + TRIM: ("hybrid", "tunnel"),
     "windd vector TPS" + TRIM: ("vector", "tunnel"),
@@ -238,9 +246,11 @@ def calibrate(vehicle_path: Path, dirs: list[Path], model_path: Path, sel: Selec
         args = ["calibrate", "--vehicle", str(vehicle_path)]
         for d in dirs:
             args += ["--log", str(d / "flight.tlog"), "--truth", str(d / "truth.csv")]
-        r = _windd(*args, "--out", str(model_path))
-        if r.returncode != 0:
-            raise RuntimeError(f"windd calibrate failed ({r.returncode}): {r.stderr[-800:]}")
+        for out, extra in ((model_path, []), (levels_model_path(model_path), ["--cv", "levels"])):
+            r = _windd(*args, *extra, "--out", str(out))
+            if r.returncode != 0:
+                raise RuntimeError(f"windd calibrate failed ({r.returncode}): "
+                                   f"{r.stderr[-800:]}")
         path = "cli"
     else:
         table = CalibrationTable(ts.force_c, ts.ar_c)
@@ -248,6 +258,11 @@ def calibrate(vehicle_path: Path, dirs: list[Path], model_path: Path, sel: Selec
                                   horizontal_input=vehicle.observer.horizontal_input), model_path)
         path = "in-process"
     return {"maps": [m.to_dict() for m in maps], "windd_path": path, "points": len(ts)}
+
+
+def levels_model_path(model_path: Path) -> Path:
+    """Where :func:`calibrate` writes the ``--cv levels`` model beside ``model_path``."""
+    return model_path.with_name(model_path.stem + "-levels-cv.npz")
 
 
 # -- evaluation ----------------------------------------------------------------------------
@@ -348,6 +363,12 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
         sub.mkdir(exist_ok=True)
         w, v = _windd_estimates(vehicle_path, mpath, d, f, "vector", True, sub)
         out[row] = score(scenario, f, w, v)
+    levels = levels_model_path(model_path)
+    if levels.exists():
+        sub = work / "levels-cv"
+        sub.mkdir(exist_ok=True)
+        w, v = _windd_estimates(vehicle_path, levels, d, f, "hybrid", True, sub)
+        out[LEVELS_CV_ROW] = score(scenario, f, w, v)
     params = vehicle.estimator_params()
     for md in maps:
         est = BaselineEstimator(params, map_from_dict(md)).run(f.batch)
@@ -358,7 +379,9 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
     t0 = f.t_s[0]
     mark = (t0 + window[0], t0 + window[1])
     models = {"tunnel": model_path, **pattern_models}
-    for row, (form, which) in trimmed_windd_rows(extra_models).items():
+    if levels.exists():
+        models["levels-cv"] = levels
+    for row, (form, which) in trimmed_windd_rows(extra_models, levels.exists()).items():
         sub = work / f"trim-{which}"
         sub.mkdir(exist_ok=True)
         w, v = _windd_estimates(vehicle_path, models[which], d, f, form, True, sub, mark)
@@ -371,9 +394,13 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
     return out
 
 
-def trimmed_windd_rows(extra_models: dict[str, Path] | None) -> dict[str, tuple[str, str]]:
-    """The trimmed windd rows: :data:`TRIMMED_WINDD_ROWS` and each pattern row given."""
+def trimmed_windd_rows(extra_models: dict[str, Path] | None, levels_cv: bool = False
+                       ) -> dict[str, tuple[str, str]]:
+    """The trimmed windd rows: :data:`TRIMMED_WINDD_ROWS`, the levels-CV row when its model
+    exists and each pattern row given."""
     rows = dict(TRIMMED_WINDD_ROWS)
+    if levels_cv:
+        rows[LEVELS_CV_ROW + TRIM] = ("hybrid", "levels-cv")
     for row in extra_models or {}:
         rows[row + TRIM] = ("vector", PATTERN_ROWS[row][0])
     return rows
@@ -700,7 +727,8 @@ def main(argv: list[str] | None = None) -> int:
     agg = aggregate(per_seed)
     baselines = [map_from_dict(m).name for m in cals[seeds[0]]["maps"]]
     trimmed = [r for r in agg if r.endswith(TRIM)]
-    methods = [*WINDD_ROWS, *(r for r in PATTERN_ROWS if r in agg), *baselines,
+    methods = [*WINDD_ROWS, *(r for r in (LEVELS_CV_ROW, *PATTERN_ROWS) if r in agg),
+               *baselines,
                *(r for r in trimmed if r.startswith("windd")),
                *(r for r in trimmed if not r.startswith("windd"))]
     print(f"windd accuracy benchmark: {len(seeds)} seed(s), "
@@ -717,7 +745,8 @@ def main(argv: list[str] | None = None) -> int:
              f"{', '.join(beyond) or 'none'})" if losses else ""))
     losses_by_row = {row: sorted(f"{k} vs {b}" for k, v in
                                  comparisons(agg, baselines, scenarios, row).items()
-                                 for b, ok in v.items() if not ok) for row in WINDD_ROWS}
+                                 for b, ok in v.items() if not ok)
+                     for row in (*WINDD_ROWS, LEVELS_CV_ROW) if row in agg}
     for row, lo in losses_by_row.items():
         if row != COMPARED_ROW:
             print(f"({row}: loses {len(lo)})")

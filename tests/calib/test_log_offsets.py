@@ -103,3 +103,13 @@ def test_cli_prints_and_records_the_offsets(two_flights: Path, capsys) -> None:
     assert main([*args, "--out", str(d / "raw.npz"), "--no-align-logs"]) == 0
     assert "log offset" not in capsys.readouterr().out
     assert "log_force_offsets_n" not in load_model(d / "raw.npz").meta
+
+
+def test_cli_cv_levels_is_recorded_and_reported(two_flights: Path, capsys) -> None:
+    d = two_flights
+    assert main(["calibrate", "--vehicle", str(synth.VEHICLE), "--log", str(d / "tunnel.csv"),
+                 "--truth", str(d / "tunnel_truth.csv"), "--out", str(d / "levels.npz"),
+                 "--no-noise-pass", "--cv", "levels", "--report", str(d / "report")]) == 0
+    assert "λ by leave-one-level-out CV" in capsys.readouterr().out
+    assert load_model(d / "levels.npz").meta["cv"] == "levels"
+    assert (d / "report" / "report.json").exists()

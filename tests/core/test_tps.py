@@ -65,3 +65,16 @@ def test_large_batches_split_over_threads_give_the_same_numbers() -> None:
     m = TpsMap(x, np.c_[y, -y], 0.1)
     pts = np.random.default_rng(5).uniform(-12, 12, size=(60_001, 2))
     assert np.abs(m(pts) - m.reference(pts)).max() < 1e-10
+
+
+def test_cv_folds_leave_one_group_out_and_fall_back_to_k_fold() -> None:
+    from windd.core.tps import cv_folds, kfold_indices
+
+    g = np.array([2, 0, 1, 2, 0, 1, 1])
+    folds = cv_folds(7, 5, 0, g)
+    assert [f.tolist() for f in folds] == [[1, 4], [2, 5, 6], [0, 3]]
+    two = np.array([0, 1, 0, 1, 0, 1, 0])   # fewer than 3 labels: random folds
+    assert [f.tolist() for f in cv_folds(7, 3, 4, two)] == \
+        [f.tolist() for f in kfold_indices(7, 3, 4)]
+    with pytest.raises(ValueError, match="labels for"):
+        cv_folds(6, 5, 0, g)

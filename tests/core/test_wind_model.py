@@ -134,3 +134,32 @@ def test_hybrid_single_point_equals_batch_and_version_1_models_still_load() -> N
     assert np.abs(v1.predict(f, "hybrid") - batch).max() < 1e-12
     with pytest.raises(ValueError, match="schema version 3"):
         model_from_arrays(arrays, {**meta, "schema_version": 3})
+
+
+def test_levels_cv_leaves_whole_levels_out_and_is_kept_through_a_trim() -> None:
+    """Each speed level carries its own force offset (a calibration flight's drift): random
+    folds let the TPS learn it as structure, leave-one-level-out folds see it as the error it
+    is and pick a smoother map; a bias trim refits with the same folds."""
+    from windd.calib.bias_trim import apply_trim
+
+    rng = np.random.default_rng(3)
+    t = synthetic.tunnel_table(yaw_step_deg=15.0, noise=0.01, seed=2)
+    lv = np.round(np.hypot(t.ar_c[:, 0], t.ar_c[:, 1])).astype(int)
+    lv[np.abs(t.ar_c[:, 2]) > 0.3] = 100
+    f = t.f_c.copy()
+    for k in np.unique(lv):
+        f[lv == k, :2] += rng.normal(scale=0.08, size=2)
+    table = CalibrationTable(f, t.ar_c, group=lv)
+    rnd = fit_wind_model(table, "x", "vector")
+    lvl = fit_wind_model(table, "x", "vector", cv="levels")
+    assert rnd.meta["cv"] == "random" and lvl.meta["cv"] == "levels"
+    assert lvl.vector.smoothing > 100 * rnd.vector.smoothing
+    # held-out errors are larger when a whole level is out, and σ is built from them
+    assert lvl.meta["cv_rms_h_vector"] > rnd.meta["cv_rms_h_vector"]
+    trimmed = apply_trim(lvl, (0.05, -0.02, 0.0))
+    assert trimmed.meta["cv"] == "levels"
+    assert trimmed.vector.smoothing > 100 * rnd.vector.smoothing  # re-chosen, same folds
+    with pytest.raises(ValueError, match="cv must be one of"):
+        fit_wind_model(table, "x", "vector", cv="loo")
+    with pytest.raises(ValueError, match="group labels"):
+        fit_wind_model(CalibrationTable(f, t.ar_c), "x", "vector", cv="levels")

@@ -154,7 +154,9 @@ def apply_trim(model: WindModel, trim_n: tuple[float, float, float] | np.ndarray
                              t.group)
     fb = tuple(model.meta.get("force_bias_sd_n", (0.0, 0.0, 0.0)))
     out = fit_wind_model(table, model.vehicle, model.form, force_bias_sd_n=fb,  # type: ignore[arg-type]
-                         warp=model.warp_f0 if model.warp_f0 > 0 else "off")
+                         warp=model.warp_f0 if model.warp_f0 > 0 else "off",
+                         horizontal_input=model.meta.get("horizontal_input", "full"),
+                         cv=model.meta.get("cv", "random") if t.group is not None else "random")
     meta = {**model.meta, **{k: v for k, v in out.meta.items() if k.startswith("cv_")},
             "bias_trim_n": [float(x) for x in np.asarray(trim_n, float)]}
     fields = {f: getattr(out, f) for f in out.__dataclass_fields__}

@@ -53,6 +53,9 @@ class CalibrationOptions:
     noise_pass: bool = True
     filter_settle_time_constants: float = 3.0
     """Noise pass: skip this many dynamic-filter time constants τ(speed) into a segment."""
+    cv: str = "random"
+    """How the horizontal TPS's λ is cross-validated: "random" folds or "levels" (leave one
+    speed level out; see :func:`windd.core.wind_model.fit_wind_model`)."""
     align_logs: bool = True
     """Move each log's zero-airspeed force to the logs' common zero before fitting
     (:mod:`windd.calib.log_offsets`)."""
@@ -144,14 +147,14 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     table = CalibrationTable(points.f_c, points.ar_c, group=group)
     model = fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
                            force_bias_sd_n=vehicle.force_bias_sd_n,
-                           horizontal_input=vehicle.observer.horizontal_input)
+                           horizontal_input=vehicle.observer.horizontal_input, cv=o.cv)
     noise_h = noise_v = None
     if o.noise_pass:
         noise_h, noise_v = segment_noise(logs, vehicle, model, o.filter_settle_time_constants)
         table = CalibrationTable(points.f_c, points.ar_c, noise_h, noise_v, group)
         model = fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
                                force_bias_sd_n=vehicle.force_bias_sd_n,
-                           horizontal_input=vehicle.observer.horizontal_input)
+                               horizontal_input=vehicle.observer.horizontal_input, cv=o.cv)
     if wind_fit is not None:
         msg = turbulence_warning(float(model.meta["cv_rms_h_vector"]),
                                  np.hypot(points.ar_c[:, 0], points.ar_c[:, 1]))

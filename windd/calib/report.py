@@ -26,6 +26,7 @@ import numpy as np
 from windd.calib.calibrate import CalibrationResult
 from windd.core.tps import kfold_indices, tps_cv_predictions
 from windd.core.vertical import fit_vertical
+from windd.core.wind_model import warp_force
 
 
 def cv_by_level(result: CalibrationResult, folds: int = 5, seed: int = 0) -> dict[str, Any]:
@@ -33,12 +34,14 @@ def cv_by_level(result: CalibrationResult, folds: int = 5, seed: int = 0) -> dic
     vertical RMS per A_r,z level."""
     m = result.model
     f, ar = m.table.f_c, m.table.ar_c
-    mn = f[:, :2]
+    mn = warp_force(f[:, :2], m.warp_f0)   # the inputs the maps were fitted on
+    groups = m.table.group if m.meta.get("cv") == "levels" else None
     speed = np.hypot(ar[:, 0], ar[:, 1])
     th = np.arctan2(mn[:, 1], mn[:, 0])
-    ps = np.maximum(tps_cv_predictions(mn, speed, m.scalar.smoothing, folds, seed)[:, 0], 0.0)
+    ps = np.maximum(tps_cv_predictions(mn, speed, m.scalar.smoothing, folds, seed, groups)[:, 0],
+                    0.0)
     es = np.c_[ps * np.cos(th), ps * np.sin(th)] - ar[:, :2]
-    ev = tps_cv_predictions(mn, ar[:, :2], m.vector.smoothing, folds, seed) - ar[:, :2]
+    ev = tps_cv_predictions(mn, ar[:, :2], m.vector.smoothing, folds, seed, groups) - ar[:, :2]
     fh = np.hypot(f[:, 0], f[:, 1])
     pz = np.empty(len(f))
     idx = np.arange(len(f))

@@ -55,6 +55,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="split longer segments into points of about this length (s)")
     p.add_argument("--no-noise-pass", action="store_true",
                    help="skip the second pass that measures the streaming noise for σ")
+    p.add_argument("--cv", choices=("random", "levels"), default="random",
+                   help="how λ of the horizontal TPS is cross-validated: random 5-fold "
+                        "(default) or leave one speed level out (smoother maps: the points "
+                        "of a level share that stretch of the flight's force drift)")
     p.add_argument("--no-align-logs", action="store_true",
                    help="keep each log's own zero-airspeed force (by default every log with "
                         "zero-airspeed points is shifted to their common zero)")
@@ -80,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_USAGE
     opts = CalibrationOptions(segments=seg, form=args.form, noise_pass=not args.no_noise_pass,
-                              align_logs=not args.no_align_logs)
+                              align_logs=not args.no_align_logs, cv=args.cv)
     try:
         result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts)
     except FileNotFoundError as exc:
@@ -99,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {path}: {len(result.points)} points from {len(result.logs)} log(s), form "
           f"{m.form}, λ scalar {m.scalar.smoothing:g} / vector {m.vector.smoothing:g}, "
           f"vertical K={m.vertical.degree} J={len(m.vertical.fh_coeffs)}, CV RMS per axis "
-          f"{m.meta['cv_rms_h_' + m.form]:.3f} m/s (h), {m.meta['cv_rms_v']:.3f} m/s (v)")
+          f"{m.meta['cv_rms_h_' + m.form]:.3f} m/s (h), {m.meta['cv_rms_v']:.3f} m/s (v)"
+          + (", λ by leave-one-level-out CV" if m.meta.get("cv") == "levels" else ""))
     if args.report:
         from windd.calib.report import write_report
 

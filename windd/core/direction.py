@@ -217,7 +217,7 @@ def fit_direction(f_xy: np.ndarray, ar_xy: np.ndarray, speed_hat: np.ndarray,
     otherwise ``folds``-fold. Returns the model and ``{"cv_scores": [[K, ridge, weighted
     RMS rad], …], "order", "ridge", "cv_direction": (N,) held-out direction (rad, in C) of
     A_r at each training point}``."""
-    from windd.core.tps import kfold_indices
+    from windd.core.tps import cv_folds
 
     f_xy, ar_xy = np.asarray(f_xy, float), np.asarray(ar_xy, float)
     off = zero_airspeed_offset(f_xy, ar_xy)
@@ -229,11 +229,7 @@ def fit_direction(f_xy: np.ndarray, ar_xy: np.ndarray, speed_hat: np.ndarray,
     sh = np.asarray(speed_hat, float)
     k_max = max_resolved_order(np.arctan2(ar_xy[:, 1], ar_xy[:, 0]), v)
     orders = tuple(k for k in orders if k <= k_max) or (0,)
-    labels = None if groups is None else np.unique(np.asarray(groups))
-    if labels is not None and len(labels) >= 3:
-        tests = [np.flatnonzero(np.asarray(groups) == g) for g in labels]
-    else:
-        tests = kfold_indices(len(v), folds, seed)
+    tests = cv_folds(len(v), folds, seed, groups)
     idx = np.arange(len(v))
     scores: dict[tuple[int, float], float] = {}
     for order in orders:

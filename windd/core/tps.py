@@ -194,21 +194,34 @@ def kfold_indices(n: int, folds: int, seed: int = 0) -> list[np.ndarray]:
     return [np.sort(order[i::folds]) for i in range(folds)]
 
 
-def tps_cv_error(
-    centers: np.ndarray, values: np.ndarray, smoothing: float, folds: int = 5, seed: int = 0
-) -> float:
-    """K-fold cross-validated RMS error (over all output columns) of a TPS with λ."""
-    from scipy.interpolate import RBFInterpolator
+MIN_CV_GROUPS = 3
+"""Fewest distinct labels for which ``groups`` gives leave-one-group-out folds."""
 
+
+def cv_folds(n: int, folds: int, seed: int = 0, groups: np.ndarray | None = None
+             ) -> list[np.ndarray]:
+    """Test index sets of a cross-validation over ``range(n)``: one per label of ``groups``
+    (N,) — leave one group out — when given with at least :data:`MIN_CV_GROUPS` labels,
+    else :func:`kfold_indices`."""
+    if groups is not None:
+        g = np.asarray(groups)
+        if len(g) != n:
+            raise ValueError(f"groups has {len(g)} labels for {n} points")
+        labels = np.unique(g)
+        if len(labels) >= MIN_CV_GROUPS:
+            return [np.flatnonzero(g == lab) for lab in labels]
+    return kfold_indices(n, folds, seed)
+
+
+def tps_cv_error(
+    centers: np.ndarray, values: np.ndarray, smoothing: float, folds: int = 5, seed: int = 0,
+    groups: np.ndarray | None = None,
+) -> float:
+    """Cross-validated RMS error (over all output columns) of a TPS with λ (folds as
+    :func:`cv_folds`)."""
     values = np.asarray(values, float).reshape(len(centers), -1)
-    sq = 0.0
-    for test in kfold_indices(len(centers), folds, seed):
-        train = np.setdiff1d(np.arange(len(centers)), test)
-        interp = RBFInterpolator(
-            centers[train], values[train], kernel="thin_plate_spline", smoothing=smoothing
-        )
-        sq += float(((interp(centers[test]) - values[test]) ** 2).sum())
-    return math.sqrt(sq / values.size)
+    pred = tps_cv_predictions(centers, values, smoothing, folds, seed, groups)
+    return math.sqrt(float(((pred - values) ** 2).sum()) / values.size)
 
 
 DEFAULT_LAMBDAS = tuple(float(x) for x in np.logspace(-6, 4, 21))
@@ -221,22 +234,26 @@ def choose_smoothing(
     lambdas: tuple[float, ...] = DEFAULT_LAMBDAS,
     folds: int = 5,
     seed: int = 0,
+    groups: np.ndarray | None = None,
 ) -> tuple[float, dict[float, float]]:
-    """λ with the lowest K-fold CV error, and the CV error of every λ tried."""
-    scores = {lam: tps_cv_error(centers, values, lam, folds, seed) for lam in lambdas}
+    """λ with the lowest CV error (folds as :func:`cv_folds`), and the CV error of every λ
+    tried."""
+    scores = {lam: tps_cv_error(centers, values, lam, folds, seed, groups) for lam in lambdas}
     best = min(scores, key=lambda lam: (scores[lam], -lam))
     return best, scores
 
 
 def tps_cv_predictions(
-    centers: np.ndarray, values: np.ndarray, smoothing: float, folds: int = 5, seed: int = 0
+    centers: np.ndarray, values: np.ndarray, smoothing: float, folds: int = 5, seed: int = 0,
+    groups: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Held-out predictions (N, D) for every training point (each from the fold leaving it out)."""
+    """Held-out predictions (N, D) for every training point (each from the fold leaving it
+    out; folds as :func:`cv_folds`)."""
     from scipy.interpolate import RBFInterpolator
 
     values = np.asarray(values, float).reshape(len(centers), -1)
     out = np.empty_like(values)
-    for test in kfold_indices(len(centers), folds, seed):
+    for test in cv_folds(len(centers), folds, seed, groups):
         train = np.setdiff1d(np.arange(len(centers)), test)
         interp = RBFInterpolator(
             centers[train], values[train], kernel="thin_plate_spline", smoothing=smoothing

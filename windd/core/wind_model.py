@@ -29,6 +29,8 @@ SCHEMA_VERSION = 2
 files are still read (their direction model is fitted from the stored training points)."""
 READABLE_SCHEMA_VERSIONS = (1, 2)
 FORMS = ("vector", "scalar", "hybrid")
+CV_MODES = ("random", "levels")
+"""How :func:`fit_wind_model` cross-validates the horizontal TPS's λ."""
 
 
 @dataclass(frozen=True)
@@ -276,6 +278,7 @@ def fit_wind_model(
     force_bias_sd_n: tuple[float, float, float] = (0.0, 0.0, 0.0),
     warp: str | float = "auto",
     horizontal_input: str = "full",
+    cv: str = "random",
 ) -> WindModel:
     """Fit both horizontal forms and the vertical model with cross-validated λ, K and J.
 
@@ -287,7 +290,17 @@ def fit_wind_model(
     ``warp``: the TPS input warp f0 (N), "auto" (from the data's drag curve, see
     :func:`drag_crossover_force`) or "off" (the paper's raw (m, n)). ``horizontal_input``
     records how the table's forces were measured (estimator parameter of the same name).
+    ``cv``: how the horizontal TPS's λ is cross-validated — "random" (``folds``-fold) or
+    "levels" (leave one of the table's ``group`` labels out at a time: the points of one
+    speed level share that stretch of the calibration flight's force drift, which random
+    folds let the map learn as structure; this picks smoother maps). The held-out residuals
+    behind σ come from the same folds.
     """
+    if cv not in CV_MODES:
+        raise ValueError(f"cv must be one of {', '.join(CV_MODES)}, got {cv!r}")
+    if cv == "levels" and table.group is None:
+        raise ValueError("cv='levels' needs the calibration table's group labels")
+    groups = np.asarray(table.group) if cv == "levels" else None
     f, ar = np.asarray(table.f_c, float), np.asarray(table.ar_c, float)
     if warp == "auto":
         f0 = drag_crossover_force(f, ar)
@@ -298,19 +311,19 @@ def fit_wind_model(
     mn = warp_force(f[:, :2], f0)
     speed = np.hypot(ar[:, 0], ar[:, 1])
 
-    lam_s, scores_s = choose_smoothing(mn, speed, lambdas, folds, seed)
-    lam_v, scores_v = choose_smoothing(mn, ar[:, :2], lambdas, folds, seed)
+    lam_s, scores_s = choose_smoothing(mn, speed, lambdas, folds, seed, groups)
+    lam_v, scores_v = choose_smoothing(mn, ar[:, :2], lambdas, folds, seed, groups)
 
     # Held-out horizontal vector errors of each form → σ_h per axis, binned by airspeed.
-    cv_speed = np.maximum(tps_cv_predictions(mn, speed, lam_s, folds, seed)[:, 0], 0.0)
+    cv_speed = np.maximum(tps_cv_predictions(mn, speed, lam_s, folds, seed, groups)[:, 0],
+                          0.0)
     th = np.arctan2(mn[:, 1], mn[:, 0])
     err_s = np.hypot(cv_speed * np.cos(th) - ar[:, 0], cv_speed * np.sin(th) - ar[:, 1])
-    err_v = np.linalg.norm(tps_cv_predictions(mn, ar[:, :2], lam_v, folds, seed) - ar[:, :2],
-                           axis=1)
+    cv_vec = tps_cv_predictions(mn, ar[:, :2], lam_v, folds, seed, groups)
+    err_v = np.linalg.norm(cv_vec - ar[:, :2], axis=1)
     rms_s, rms_v = float(np.sqrt(np.mean(err_s**2))), float(np.sqrt(np.mean(err_v**2)))
     vector = TpsMap(mn, ar[:, :2], lam_v)
     direction, dir_info = _fit_direction(table, vector, mn, folds, seed)
-    cv_vec = tps_cv_predictions(mn, ar[:, :2], lam_v, folds, seed)
     cv_sp = np.hypot(cv_vec[:, 0], cv_vec[:, 1])
     th_h = dir_info["cv_direction"]
     err_h = np.hypot(cv_sp * np.cos(th_h) - ar[:, 0], cv_sp * np.sin(th_h) - ar[:, 1])
@@ -342,6 +355,7 @@ def fit_wind_model(
         "n_points": len(f),
         "force_bias_sd_n": [float(x) for x in force_bias_sd_n],
         "horizontal_input": horizontal_input,
+        "cv": cv,
     }
     flat = SigmaTable((0.0,), (0.0,))
     model = WindModel(
