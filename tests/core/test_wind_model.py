@@ -159,6 +159,9 @@ def test_levels_cv_leaves_whole_levels_out_and_is_kept_through_a_trim() -> None:
     trimmed = apply_trim(lvl, (0.05, -0.02, 0.0))
     assert trimmed.meta["cv"] == "levels"
     assert trimmed.vector.smoothing > 100 * rnd.vector.smoothing  # re-chosen, same folds
+    two = np.where(lv > 4, 1, 0)            # two labels only: nothing to leave out
+    assert fit_wind_model(CalibrationTable(f, t.ar_c, group=two), "x", "vector",
+                          cv="levels").meta["cv"] == "random"
     with pytest.raises(ValueError, match="cv must be one of"):
         fit_wind_model(table, "x", "vector", cv="loo")
     with pytest.raises(ValueError, match="group labels"):

@@ -20,7 +20,13 @@ from typing import Any
 import numpy as np
 
 from windd.core.direction import DirectionModel, drag_terms, fit_direction
-from windd.core.tps import DEFAULT_LAMBDAS, TpsMap, choose_smoothing, tps_cv_predictions
+from windd.core.tps import (
+    DEFAULT_LAMBDAS,
+    MIN_CV_GROUPS,
+    TpsMap,
+    choose_smoothing,
+    tps_cv_predictions,
+)
 from windd.core.uncertainty import CalibratedRange, SigmaTable, calibrated_range, sigma_table
 from windd.core.vertical import VerticalModel, choose_vertical, fit_vertical, vertical_cv_error
 
@@ -293,7 +299,8 @@ def fit_wind_model(
     ``cv``: how the horizontal TPS's λ is cross-validated — "random" (``folds``-fold) or
     "levels" (leave one of the table's ``group`` labels out at a time: the points of one
     speed level share that stretch of the calibration flight's force drift, which random
-    folds let the map learn as structure; this picks smoother maps). The held-out residuals
+    folds let the map learn as structure; this picks smoother maps; with fewer than three
+    labels it falls back to random folds and ``meta["cv"]`` says so). The held-out residuals
     behind σ come from the same folds.
     """
     if cv not in CV_MODES:
@@ -301,6 +308,8 @@ def fit_wind_model(
     if cv == "levels" and table.group is None:
         raise ValueError("cv='levels' needs the calibration table's group labels")
     groups = np.asarray(table.group) if cv == "levels" else None
+    if groups is not None and len(np.unique(groups)) < MIN_CV_GROUPS:
+        cv, groups = "random", None   # too few levels to leave one out: recorded as random
     f, ar = np.asarray(table.f_c, float), np.asarray(table.ar_c, float)
     if warp == "auto":
         f0 = drag_crossover_force(f, ar)
