@@ -122,16 +122,28 @@ hybrid form (speed of the vector TPS, direction from the force with the zero-air
 removed and the airframe's k ≥ 2 angular correction; windd.core.direction), which does not
 carry the calibration flight's own heading error and force-offset drift into other flights.
 ``windd_losses_by_row`` gives every windd row's losses."""
-PATTERN_ROWS = {         # row name → (calibration scenario, truth, allowed ratio to REFERENCE_ROW)
-    "windd vector TPS, still-air pattern": ("pattern-still-air", "still", 1.10),
+PATTERN_ROWS = {   # row name → (calibration scenarios, truth, allowed ratio to REFERENCE_ROW)
+    "windd vector TPS, still-air pattern": (("pattern-still-air",), "still", 1.10),
     "windd vector TPS, steady-wind pattern (wind unknown)":
-        ("pattern-steady-wind", "unknown-steady", 1.20),
+        (("pattern-steady-wind",), "unknown-steady", 1.20),
+    "windd vector TPS, steady-wind pattern + fast pass (wind unknown)":
+        (("pattern-steady-wind", "pattern-steady-wind-fast"), "unknown-steady", 1.20),
 }
 """Calibrations without a wind tunnel (issue 8): the plan of ``windd plan-calibration`` flown
 in still air (truth ``still``) and in a 4 m/s turbulent wind the calibrator is not told
 (``--truth unknown-steady``); each must score within its ratio of the tunnel-calibrated
 reference row on every RMSE figure (direction in still air excepted), or beyond it by less
-than one standard error over the seeds (:func:`pattern_ratios`)."""
+than one standard error over the seeds (:func:`pattern_ratios`). The third row adds a second
+flight of the fast legs only (``pattern-steady-wind-fast``, flown with another seed: another
+flight's wind, turbulence and sensor offsets), the remedy ``windd calibrate``'s turbulence
+warning suggests."""
+SIM_SEED_OFFSET = {"pattern-steady-wind-fast": 1000}
+"""Scenarios flown with seed + this: a separate flight, not the same draw as the others."""
+
+
+def pattern_key(row: str) -> str:
+    """The name of a pattern row's model (``model-KEY.npz``, trim work ``trim-KEY``)."""
+    return "+".join(PATTERN_ROWS[row][0])
 
 PAPER = {
     "tunnel-validation": {
@@ -334,11 +346,12 @@ def score(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> dict
     return res
 
 
-def calibrate_pattern(vehicle_path: Path, d: Path, truth: str, model_path: Path) -> Path:
-    """``windd calibrate`` from one pattern flight with ``truth`` ("still" or
+def calibrate_pattern(vehicle_path: Path, dirs: list[Path], truth: str, model_path: Path
+                      ) -> Path:
+    """``windd calibrate`` from pattern flights with ``truth`` for each ("still" or
     "unknown-steady[:S]": the simulator's truth.csv is not given to it)."""
-    r = _windd("calibrate", "--vehicle", str(vehicle_path), "--log", str(d / "flight.tlog"),
-               "--truth", truth, "--out", str(model_path))
+    logs = [a for d in dirs for a in ("--log", str(d / "flight.tlog"), "--truth", truth)]
+    r = _windd("calibrate", "--vehicle", str(vehicle_path), *logs, "--out", str(model_path))
     if r.returncode != 0:
         raise RuntimeError(f"windd calibrate --truth {truth} failed ({r.returncode}): "
                            f"{r.stderr[-800:]}")
@@ -350,7 +363,7 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
     """Every method's figures on one validation flight; ``extra_models``: row → model file,
     run as windd vector TPS with lag matching. On a flight with a trim window
     (:data:`TRIM_WINDOWS_S`) also the trimmed rows: windd's and each baseline's."""
-    pattern_models = {PATTERN_ROWS[row][0]: p for row, p in (extra_models or {}).items()}
+    pattern_models = {pattern_key(row): p for row, p in (extra_models or {}).items()}
     vehicle = load_vehicle(vehicle_path)
     f = load_flight(vehicle, d)
     work.mkdir(parents=True, exist_ok=True)
@@ -402,7 +415,7 @@ def trimmed_windd_rows(extra_models: dict[str, Path] | None, levels_cv: bool = F
     if levels_cv:
         rows[LEVELS_CV_ROW + TRIM] = ("hybrid", "levels-cv")
     for row in extra_models or {}:
-        rows[row + TRIM] = ("vector", PATTERN_ROWS[row][0])
+        rows[row + TRIM] = ("vector", pattern_key(row))
     return rows
 
 
@@ -697,21 +710,24 @@ def main(argv: list[str] | None = None) -> int:
     from windd.sim.scenarios import SCENARIOS
 
     skip = args.no_patterns or args.quick  # the patterns are 35-min flights: not in a test
-    patterns = sorted({sc for sc, _, _ in PATTERN_ROWS.values()}) if not skip else []
+    patterns = sorted({sc for scs, _, _ in PATTERN_ROWS.values() for sc in scs}) if not skip \
+        else []
     tasks = [(seed, sc) for seed in seeds for sc in (*cal, *patterns, *scenarios)]
     dur = {sc: (QUICK_DURATION_S.get(sc) if args.quick else None) for _, sc in tasks}
     tasks.sort(key=lambda t: -(dur[t[1]] or SCENARIOS[t[1]].duration_s))
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        list(pool.map(lambda t: simulate(t[1], t[0], sim_dir(*t), dur[t[1]]), tasks))
+        list(pool.map(lambda t: simulate(t[1], t[0] + SIM_SEED_OFFSET.get(t[1], 0),
+                                         sim_dir(*t), dur[t[1]]), tasks))
 
     # 2. calibrate per seed, 3. evaluate per (seed, scenario)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         cal_f = {seed: pool.submit(calibrate, VEHICLE, [sim_dir(seed, sc) for sc in cal],
                                    work / f"seed{seed}" / "model.npz", sel) for seed in seeds}
-        pat_f = {(seed, row): pool.submit(calibrate_pattern, VEHICLE, sim_dir(seed, sc), truth,
-                                          work / f"seed{seed}" / f"model-{sc}.npz")
-                 for seed in seeds for row, (sc, truth, _) in PATTERN_ROWS.items()
-                 if sc in patterns}
+        pat_f = {(seed, row): pool.submit(calibrate_pattern, VEHICLE,
+                                          [sim_dir(seed, sc) for sc in scs], truth,
+                                          work / f"seed{seed}" / f"model-{pattern_key(row)}.npz")
+                 for seed in seeds for row, (scs, truth, _) in PATTERN_ROWS.items()
+                 if set(scs) <= set(patterns)}
         cals = {seed: f.result() for seed, f in cal_f.items()}
         extra = {seed: {row: f.result() for (s2, row), f in pat_f.items() if s2 == seed}
                  for seed in seeds}

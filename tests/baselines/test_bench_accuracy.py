@@ -82,7 +82,7 @@ def test_pattern_ratios_flag_any_figure_beyond_the_allowed_ratio() -> None:
 
     ref = {"outdoor-hover": {"vehicle": {"speed_rmse": [0.20, 0.01], "dir_rmse": [4.0, 1]}},
            "indoor-figure8": {"speed_rmse": [0.30, 0.0], "dir_rmse": [20.0, 0.0]}}
-    still, wind = list(ba.PATTERN_ROWS)
+    still, wind, _ = list(ba.PATTERN_ROWS)
     agg = {ba.REFERENCE_ROW: ref,
            still: {"outdoor-hover": {"vehicle": {"speed_rmse": [0.21, 0], "dir_rmse": [4.2, 0]}},
                    "indoor-figure8": {"speed_rmse": [0.32, 0], "dir_rmse": [99.0, 0]}},
@@ -99,7 +99,7 @@ def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error(
     sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
-    still, _ = list(ba.PATTERN_ROWS)
+    still, *_ = list(ba.PATTERN_ROWS)
     key = ("tunnel-validation", "0", "speed_rmse")
 
     def seeds(ref: list[float], mine: list[float]) -> list[dict]:
@@ -144,7 +144,7 @@ def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_stil
     sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
-    still, _ = list(ba.PATTERN_ROWS)
+    still, *_ = list(ba.PATTERN_ROWS)
     ref, ref_t = ba.REFERENCE_ROW, ba.REFERENCE_ROW + ba.TRIM
     agg = {ref: {"indoor-figure8": {"vert_rmse": [0.05, 0]},
                  "outdoor-hover": {"vehicle": {"speed_rmse": [0.20, 0]}}},

@@ -66,3 +66,16 @@ def test_scenarios_fly_the_plan(flown) -> None:
         assert 3.0 < mean_wind < 5.5
     else:
         assert mean_wind < 1e-6
+
+
+def test_fast_pass_flies_only_the_fast_legs_without_climbs() -> None:
+    from windd.calib.pattern import plan_pattern
+    from windd.sim.scenarios import FAST_PASS
+
+    legs = plan_pattern(FAST_PASS).legs
+    assert {g.speed_m_s for g in legs if g.kind == "leg"} == {5.0, 6.0, 7.0, 8.0}
+    assert not [g for g in legs if g.kind in ("climb", "descent")]
+    fast, full = SCENARIOS["pattern-steady-wind-fast"], SCENARIOS["pattern-steady-wind"]
+    assert 12 * 60 < fast.duration_s < 0.6 * full.duration_s
+    setup = fast.build(3)
+    assert setup.anemometer_p is not None and setup.wind.knots_speed == (4.0,)

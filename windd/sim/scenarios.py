@@ -211,23 +211,30 @@ PATTERN_HOME = Home(47.397742, 8.545594, 488.0)
 """Home of the simulated calibration pattern (PX4 SITL's default home)."""
 
 
-def pattern_mission() -> tuple[list[MissionItem], Home]:
+FAST_PASS = PatternSpec(speeds_m_s=(5.0, 6.0, 7.0, 8.0), vertical_speeds_m_s=())
+"""A second pass of the pattern's fast legs only (``windd plan-calibration --speeds
+5,6,7,8``, no climbs): what the unknown-steady calibration's turbulence warning suggests."""
+
+
+def pattern_mission(spec: PatternSpec | None = None) -> tuple[list[MissionItem], Home]:
     """The calibration plan the pattern scenarios fly: ``windd plan-calibration``'s default
-    (100 m × 100 m box around home, legs at 20 m, climbs 15–60 m), as PX4 mission items."""
-    return pattern_items(plan_pattern(PatternSpec()), PATTERN_HOME, "px4"), PATTERN_HOME
+    (100 m × 100 m box around home, legs at 20 m, climbs 15–60 m) or ``spec``, as PX4
+    mission items."""
+    return pattern_items(plan_pattern(spec or PatternSpec()), PATTERN_HOME, "px4"), PATTERN_HOME
 
 
-def _pattern_trajectory() -> Builder:
-    items, home = pattern_mission()
+def _pattern_trajectory(spec: PatternSpec | None = None) -> Builder:
+    items, home = pattern_mission(spec)
     return mission_builder(items, home)
 
 
-def _pattern_duration() -> float:
-    return math.ceil(_pattern_trajectory().build().duration + 10.0)
+def _pattern_duration(spec: PatternSpec | None = None) -> float:
+    return math.ceil(_pattern_trajectory(spec).build().duration + 10.0)
 
 
-def _pattern_setup(wind: WindSpec, anemometer: bool) -> ScenarioSetup:
-    b = _pattern_trajectory()
+def _pattern_setup(wind: WindSpec, anemometer: bool, spec: PatternSpec | None = None
+                   ) -> ScenarioSetup:
+    b = _pattern_trajectory(spec)
     b.hold(10.0)
     traj = b.build()
     p0 = tuple(traj.setpoint(0.0)[:3])
@@ -239,14 +246,21 @@ def _pattern_still(seed: int, duration: float) -> ScenarioSetup:
     return _pattern_setup(WindSpec(), False)
 
 
-def _pattern_wind(seed: int, duration: float) -> ScenarioSetup:
+def _pattern_wind_spec(seed: int) -> WindSpec:
     rng = np.random.default_rng([seed, 4])
     towards = float(rng.uniform(0, 360))
-    wind = WindSpec(knots_t=(0.0,), knots_speed=(4.0,), towards_deg=towards,
+    return WindSpec(knots_t=(0.0,), knots_speed=(4.0,), towards_deg=towards,
                     vertical_mps=-0.05, sigma=(0.35, 0.3, 0.15),
                     lengths_m=(67.0, 67.0, 10.0), lateral_coherence_m=25.0,
                     shear_alpha=0.14, ref_height_m=20.0)
-    return _pattern_setup(wind, True)
+
+
+def _pattern_wind(seed: int, duration: float) -> ScenarioSetup:
+    return _pattern_setup(_pattern_wind_spec(seed), True)
+
+
+def _pattern_wind_fast(seed: int, duration: float) -> ScenarioSetup:
+    return _pattern_setup(_pattern_wind_spec(seed), True, FAST_PASS)
 
 
 _SWEEP = ([float(v) for v in range(9)], 10.0, 20.0, 8.0)
@@ -306,4 +320,10 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              "anemometer 6 m from the start point. Calibration (wind unknown to the "
              "calibrator).",
              _pattern_duration(), True, "calibration", _pattern_wind),
+    Scenario("pattern-steady-wind-fast",
+             "A second pass of the pattern's fast legs only (5-8 m/s, no climbs) in the same "
+             "kind of wind (4 m/s mean, light turbulence); fly it with another --seed than "
+             "pattern-steady-wind for another flight's wind, turbulence and sensor offsets. "
+             "Calibration (wind unknown to the calibrator).",
+             _pattern_duration(FAST_PASS), True, "calibration", _pattern_wind_fast),
 )}
