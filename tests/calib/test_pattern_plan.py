@@ -163,3 +163,15 @@ def test_cli_writes_plan_and_waypoints(tmp_path, capsys) -> None:
     lon = [it.y for it in wps]
     assert min(lat) > 47.3970 and max(lat) < 47.3985 and min(lon) > 8.5449 and max(lon) < 8.5463
     assert main(["plan-calibration", "--box", "100x100", "--out", str(out)]) == 2
+
+
+def test_cli_fast_pass_without_climbs(tmp_path, capsys) -> None:
+    out = tmp_path / "fast.plan"
+    assert main(["plan-calibration", "--box", "100x100", "--home", "47.397742,8.545594,488",
+                 "--out", str(out), "--speeds", "5-8", "--no-climbs"]) == 0
+    text = capsys.readouterr().out
+    assert "at 5, 6, 7, 8 m/s" in text and "no climbs/descents" in text
+    assert "MPC_Z_V_AUTO" not in text and "MPC_XY_VEL_MAX ≥ 8 m/s" in text
+    items, _home = read_plan(out)
+    alts = {round(it.z, 3) for it in items if it.command == MAV_CMD_NAV_WAYPOINT}
+    assert alts == {20.0}   # legs and transits only: no climb band

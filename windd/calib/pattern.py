@@ -171,11 +171,13 @@ def plan_pattern(spec: PatternSpec | None = None) -> Pattern:
             legs.append(Leg("leg", a, b, v, yaw, s.hold_s, c))
             legs.append(Leg("leg", b, a, v, yaw, s.hold_s, (c + 180.0) % 360.0))
             here = a
+    legs.append(Leg("transit", here, (0.0, 0.0, z), s.transit_speed_m_s, 0.0, s.hold_s))
+    if not s.vertical_speeds_m_s:   # no climbs (e.g. a second pass of the fast legs)
+        return Pattern(s, tuple(legs), tuple(notes))
     lo, hi = (-s.climb_band_m[0], -s.climb_band_m[1])
     bottom = (0.0, 0.0, lo)
-    legs.append(Leg("transit", here, (0.0, 0.0, z), s.transit_speed_m_s, 0.0, s.hold_s))
-    legs.append(Leg("transit", (0.0, 0.0, z), bottom, min(s.vertical_speeds_m_s or (1.0,)),
-                    0.0, s.hold_s))
+    legs.append(Leg("transit", (0.0, 0.0, z), bottom, min(s.vertical_speeds_m_s), 0.0,
+                    s.hold_s))
     band = hi - lo
     for w in s.vertical_speeds_m_s:
         t_const = (abs(band) - w * w / s.vertical_accel_m_s2) / w

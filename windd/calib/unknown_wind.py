@@ -79,8 +79,9 @@ def turbulence_warning(cv_rms_m_s: float, airspeed_m_s: np.ndarray) -> str | Non
             f"targets carry the turbulence each leg flew through, and the map is uncertain by "
             f"about that residual over the square root of the legs near an airspeed — the "
             f"fastest quarter ({0.75 * top:.1f}–{top:.1f} m/s) rests on {n_fast} leg(s). "
-            f"Calibrate in steadier air, fly the fast legs again (more headings or a second "
-            f"pass: another --log), or add a still-air calibration (--truth still)")
+            f"Calibrate in steadier air, fly the fast legs again (windd plan-calibration "
+            f"--speeds 5-8 --no-climbs, then calibrate from both logs), or add a still-air "
+            f"calibration (--truth still)")
 
 
 class IdentifiabilityError(InputDataError):

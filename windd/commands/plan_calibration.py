@@ -73,6 +73,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vertical-speeds", type=_ladder,
                    default=tuple(float(v) for v in range(1, 6)),
                    help="climb/descent speed ladder, m/s (default 1-5)")
+    p.add_argument("--no-climbs", action="store_true",
+                   help="leave out the climbs and descents (e.g. a second pass of the fast "
+                        "legs only: --speeds 5-8 --no-climbs)")
     p.add_argument("--course-step", type=float, default=30.0, metavar="DEG")
     p.add_argument("--const", type=float, default=9.0, metavar="S",
                    help="time at constant speed per leg (s)")
@@ -93,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
         spec = PatternSpec(box_n_m=box_n, box_e_m=box_e, altitude_m=args.alt,
                            climb_band_m=args.climb_band, speeds_m_s=args.speeds,
                            course_step_deg=args.course_step,
-                           vertical_speeds_m_s=args.vertical_speeds, const_s=args.const,
+                           vertical_speeds_m_s=() if args.no_climbs else args.vertical_speeds,
+                           const_s=args.const,
                            accel_m_s2=args.accel)
     except (argparse.ArgumentTypeError, ValueError) as exc:
         print(f"windd plan-calibration: {exc}", file=sys.stderr)
@@ -111,18 +115,22 @@ def run(args: argparse.Namespace) -> int:
     t = pattern.duration_s()
     print(f"wrote {out} and {wp}: {len(items)} mission items, {legs} legs at "
           f"{', '.join(f'{v:g}' for v in spec.speeds_m_s)} m/s every {spec.course_step_deg:g}° "
-          f"of course, climbs/descents at {', '.join(f'{v:g}' for v in spec.vertical_speeds_m_s)}"
-          f" m/s; estimated flight time {t / 60:.1f} min (+ takeoff and return)")
+          f"of course, "
+          + (f"climbs/descents at {', '.join(f'{v:g}' for v in spec.vertical_speeds_m_s)} m/s"
+             if spec.vertical_speeds_m_s else "no climbs/descents")
+          + f"; estimated flight time {t / 60:.1f} min (+ takeoff and return)")
     for n in pattern.notes:
         print(f"note: {n}")
-    vmax = max(spec.vertical_speeds_m_s)
+    vmax = max(spec.vertical_speeds_m_s, default=0.0)
     if args.firmware == "px4":
-        print(f"note: PX4 flies climbs/descents at MPC_Z_V_AUTO_UP/DN; set them (and "
-              f"MPC_Z_VEL_MAX_UP/DN) to {vmax:g} m/s for each climb/descent level, and "
-              f"MPC_XY_VEL_MAX ≥ {max(spec.speeds_m_s):g} m/s")
+        climbs = (f"PX4 flies climbs/descents at MPC_Z_V_AUTO_UP/DN; set them (and "
+                  f"MPC_Z_VEL_MAX_UP/DN) to {vmax:g} m/s for each climb/descent level, and "
+                  if vmax else "PX4: set ")
+        print(f"note: {climbs}MPC_XY_VEL_MAX ≥ {max(spec.speeds_m_s):g} m/s")
     else:
+        climbs = f"WPNAV_SPEED_UP/DN ≥ {vmax * 100:g} cm/s, " if vmax else ""
         print(f"note: ArduPilot: set WP_YAW_BEHAVIOR = 0 (keep the CONDITION_YAW heading), "
-              f"WPNAV_SPEED_UP/DN ≥ {vmax * 100:g} cm/s, WPNAV_ACCEL = {args.accel * 100:g}")
+              f"{climbs}WPNAV_ACCEL = {args.accel * 100:g}")
     return 0
 
 
