@@ -58,13 +58,13 @@ def align_log_offsets(f_c: np.ndarray, ar_c: np.ndarray, log_index: np.ndarray,
     counts = np.array([int((zero & (li == j)).sum()) for j in range(n_logs)])
     use = [j for j in range(n_logs) if eligible[j] and counts[j] > 0]
     shift = np.zeros((n_logs, 3))
-    if len(use) >= 2:
-        zeros = {j: f[zero & (li == j)].mean(axis=0) for j in use}
-        common = np.mean([zeros[j] for j in use], axis=0)
-        for j in use:
-            shift[j] = common - zeros[j]
-            f[li == j] += shift[j]
     shifted = np.zeros(n_logs, bool)
-    if len(use) >= 2:
-        shifted[use] = True
+    if len(use) < 2:
+        return f, LogOffsets(shift, counts, shifted)
+    zeros = {j: f[zero & (li == j)].mean(axis=0) for j in use}
+    common = np.mean([zeros[j] for j in use], axis=0)
+    for j in use:
+        shift[j] = common - zeros[j]
+        f[li == j] += shift[j]
+    shifted[use] = True
     return f, LogOffsets(shift, counts, shifted)
