@@ -11,7 +11,10 @@ refitted three ways, differing only in their targets A_r (heading frame C):
 - **true mean wind**: W_true − v with W_true the simulated wind averaged over the level legs
   (a perfect constant-wind estimate);
 - **true leg airspeed**: each leg's true mean airspeed (the simulator's truth, turbulence
-  included) — what no constant-wind calibration can know.
+  included) — what no constant-wind calibration can know;
+- **true leg airspeed + ½ error**: halfway between the last and the first — each leg's
+  target error (true leg airspeed − W_found + v) halved, as in air half as turbulent, or
+  with each leg's error averaged over four times the legs (it falls as 1/√legs).
 
 Each map replays the ``tunnel-validation`` flight with the benchmark's still-air trim (as
 ``windd replay --bias-trim``) next to the tunnel-calibrated model, scored as the benchmark
@@ -54,7 +57,7 @@ from windd.model_file import load_model
 PATTERN = "pattern-steady-wind"
 TUNNEL = "tunnel-validation"
 ROWS = ("tunnel-calibrated", "pattern, found wind", "pattern, true mean wind",
-        "pattern, true leg airspeed")
+        "pattern, true leg airspeed", "pattern, true leg airspeed + ½ error")
 
 
 def leg_truth(truth_csv: Path, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,7 +109,8 @@ def one_seed(work: Path, seed: int) -> dict:
     true_leg = p.ar_c.copy()
     true_leg[:, :2] = frames.ned_to_heading_batch(leg_air, yaw)
     models = {ROWS[0]: load_model(work / f"seed{seed}" / "model.npz", vehicle.name),
-              ROWS[1]: refit(p.ar_c), ROWS[2]: refit(true_mean), ROWS[3]: refit(true_leg)}
+              ROWS[1]: refit(p.ar_c), ROWS[2]: refit(true_mean), ROWS[3]: refit(true_leg),
+              ROWS[4]: refit(0.5 * (true_leg + p.ar_c))}
     flight = load_flight(vehicle, tdir)
     return {
         "wind_found_m_s": float(np.hypot(*w_found)), "wind_true_m_s": float(np.hypot(*w_true)),
@@ -139,10 +143,10 @@ def main(argv: list[str] | None = None) -> int:
     ref = mean[ROWS[0]]
     print(f"tunnel-validation speed RMSE (m/s, trimmed, mean of {args.seeds} seeds; "
           f"ratio to the tunnel-calibrated model)")
-    print(f"  {'model':<28}" + "".join(f"{lv + ' m/s':>14}" for lv in levels))
+    print(f"  {'model':<38}" + "".join(f"{lv + ' m/s':>14}" for lv in levels))
     for row in ROWS:
         cells = "".join(f"{mean[row][lv]:>7.3f} ({mean[row][lv] / ref[lv]:.2f})" for lv in levels)
-        print(f"  {row:<28}{cells}")
+        print(f"  {row:<38}{cells}")
     print("per seed: wind found / true (m/s), leg target error RMS per axis (m/s), "
           "consecutive-leg correlation")
     for k, s in enumerate(per_seed):
