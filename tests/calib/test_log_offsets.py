@@ -8,10 +8,11 @@ import pytest
 from tests.evaluation import synth
 from windd.calib.bias_trim import zero_airspeed_force
 from windd.calib.calibrate import CalibrationOptions, calibrate
-from windd.calib.log_offsets import align_log_offsets
+from windd.calib.log_offsets import align_by_map, align_log_offsets
 from windd.cli import main
 from windd.config import load_vehicle
 from windd.core.telemetry import SampleBatch
+from windd.core.tps import TpsMap
 from windd.model_file import load_model
 
 
@@ -37,6 +38,59 @@ def test_one_log_with_a_zero_is_not_shifted() -> None:
     out, off = align_log_offsets(f, ar, np.array([0, 1]), [True, True])
     np.testing.assert_array_equal(out, f)
     assert not off.shifted.any()
+
+
+def _drag_map_points(offsets: list[tuple[float, float]], n: int = 60, seed: int = 3):
+    """Points of logs flown with the given horizontal force offsets (N) on an anisotropic
+    drag law A = (√|f| · (1.6, 1.3)) in the force's direction, forces over 0–4 N in every
+    direction (the yaw turns the airflow through the body)."""
+    rng = np.random.default_rng(seed)
+    f_true, li = [], []
+    for j in range(len(offsets)):
+        r = rng.uniform(0.0, 4.0, n)
+        th = rng.uniform(-np.pi, np.pi, n)
+        f_true.append(np.c_[r * np.cos(th), r * np.sin(th), np.zeros(n)])
+        li.append(np.full(n, j))
+    f_true, li = np.vstack(f_true), np.concatenate(li)
+    mag = np.sqrt(np.hypot(f_true[:, 0], f_true[:, 1]))
+    th = np.arctan2(f_true[:, 1], f_true[:, 0])
+    ar = np.c_[1.6 * mag * np.cos(th), 1.3 * mag * np.sin(th), np.zeros(len(li))]
+    f_meas = f_true + np.c_[np.asarray(offsets)[li], np.zeros(len(li))]
+    return f_meas, ar, li
+
+
+def _tps_fit(f: np.ndarray, ar: np.ndarray):
+    tps = TpsMap(f[:, :2], ar[:, :2], 1e-4)
+    return lambda q: tps(np.asarray(q)[:, :2])
+
+
+def test_map_alignment_recovers_each_logs_offset_relative_to_their_mean() -> None:
+    offsets = [(0.15, -0.05), (-0.1, 0.12), (0.04, 0.02)]
+    f, ar, li = _drag_map_points(offsets)
+    out, shift = align_by_map(f, ar, li, [True, True, True], _tps_fit)
+    want = -(np.asarray(offsets) - np.mean(offsets, axis=0))
+    np.testing.assert_allclose(shift[:, :2], want, atol=0.02)
+    np.testing.assert_allclose(shift[:, 2], 0.0)
+    np.testing.assert_allclose(out[:, :2], f[:, :2] + shift[li, :2])
+
+
+def test_map_alignment_moves_only_the_free_logs_onto_the_fixed_ones() -> None:
+    offsets = [(0.0, 0.0), (0.2, -0.1)]
+    f, ar, li = _drag_map_points(offsets)
+    out, shift = align_by_map(f, ar, li, [False, True], _tps_fit)
+    np.testing.assert_allclose(shift[0], 0.0)
+    np.testing.assert_allclose(shift[1, :2], [-0.2, 0.1], atol=0.02)
+    np.testing.assert_array_equal(out[li == 0], f[li == 0])
+
+
+def test_map_alignment_leaves_a_lone_or_tiny_log_alone() -> None:
+    f, ar, li = _drag_map_points([(0.2, 0.0)])
+    out, shift = align_by_map(f, ar, li, [True], _tps_fit)   # nothing to align it to
+    assert not shift.any() and np.array_equal(out, f)
+    f, ar, li = _drag_map_points([(0.0, 0.0), (0.2, 0.0)])
+    keep = (li == 0) | (np.arange(len(li)) % 10 == 0)         # log 1 keeps 6 points
+    out, shift = align_by_map(f[keep], ar[keep], li[keep], [False, True], _tps_fit)
+    assert not shift.any()
 
 
 OFFSET_M_S2 = 0.08

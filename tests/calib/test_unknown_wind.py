@@ -169,3 +169,30 @@ def test_cli_refuses_one_heading(logs, capsys) -> None:
     assert rc == 65
     assert "refused" in err and "add" in err
     assert not (d / "one.npz").exists()
+
+
+def test_two_unknown_wind_logs_are_aligned_from_the_map(logs, capsys) -> None:
+    """A second pattern flight whose accelerometer reads 0.05 m/s² more along body x (0.33 N
+    on the 6.5 kg vehicle, another flight's offset): no known zero, so the offset is found
+    from the map — the two logs meet half-way, along x."""
+    from windd.core.telemetry import SampleBatch
+    from windd.synthetic import MASS
+
+    d = logs
+    b, _ = pattern_flight(SMALL, WIND, seed=9)
+    b = SampleBatch(b.time_us, b.q, b.accel_b + np.array([0.05, 0.0, 0.0]), b.vel_n,
+                    b.thrust, b.flags)
+    write_log(d / "offset.csv", b)
+    args = ["calibrate", "--vehicle", str(VEHICLE), "--log", str(d / "wind.csv"), "--truth",
+            "unknown-steady", "--log", str(d / "offset.csv"), "--truth", "unknown-steady",
+            "--no-noise-pass"]
+    assert main([*args, "--out", str(d / "two.npz")]) == 0
+    assert "found from the map" in capsys.readouterr().out
+    rec = load_model(d / "two.npz").meta["log_force_offsets_n"]
+    assert [w["from"] for w in rec] == ["map", "map"] and all(w["shifted"] for w in rec)
+    half = 0.05 * MASS / 2
+    assert rec[0]["shift_n"][0] == pytest.approx(half, abs=0.05)
+    assert rec[1]["shift_n"][0] == pytest.approx(-half, abs=0.05)
+    assert max(abs(w["shift_n"][1]) for w in rec) < 0.05
+    assert main([*args, "--out", str(d / "two-raw.npz"), "--no-align-logs"]) == 0
+    assert "log_force_offsets_n" not in load_model(d / "two-raw.npz").meta

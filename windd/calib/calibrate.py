@@ -21,7 +21,7 @@ import numpy as np
 
 from windd.calib.coverage import Coverage, coverage_of
 from windd.calib.dataset import LogData, Points, average_points, prepare_log, target_in_c
-from windd.calib.log_offsets import LogOffsets, align_log_offsets
+from windd.calib.log_offsets import LogOffsets, align_by_map, align_log_offsets
 from windd.calib.segments import SegmentParams
 from windd.calib.unknown_wind import (
     SteadyWindFit,
@@ -31,8 +31,14 @@ from windd.calib.unknown_wind import (
     turbulence_warning,
 )
 from windd.config import VehicleConfig
-from windd.core.tps import DEFAULT_LAMBDAS
-from windd.core.wind_model import CalibrationTable, WindModel, fit_wind_model
+from windd.core.tps import DEFAULT_LAMBDAS, TpsMap, choose_smoothing
+from windd.core.wind_model import (
+    CalibrationTable,
+    WindModel,
+    drag_crossover_force,
+    fit_wind_model,
+    warp_force,
+)
 from windd.evaluation.errors import NoSteadySegmentsError
 from windd.evaluation.run import estimate
 from windd.evaluation.truth import Truth
@@ -112,6 +118,23 @@ def segment_noise(logs: Sequence[LogData], vehicle: VehicleConfig, model: WindMo
     return h, v
 
 
+def _horizontal_map_fit(o: CalibrationOptions):
+    """The horizontal vector TPS as :func:`align_by_map` refits it: the model's input warp,
+    λ cross-validated on the first call and kept (the offsets move the points by ≪ the
+    map's scale)."""
+    lam: list[float] = []
+
+    def fit(f: np.ndarray, ar: np.ndarray):
+        f0 = drag_crossover_force(f, ar)
+        mn = warp_force(f[:, :2], f0)
+        if not lam:
+            lam.append(choose_smoothing(mn, ar[:, :2], o.lambdas, o.folds, o.seed)[0])
+        tps = TpsMap(mn, ar[:, :2], lam[0])
+        return lambda q: tps(warp_force(np.asarray(q)[:, :2], f0))
+
+    return fit
+
+
 def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | Path | Truth]],
               options: CalibrationOptions | None = None) -> CalibrationResult:
     """Calibrate ``vehicle`` from ``(log, truth)`` pairs (truth: CSV path, "still" or a
@@ -142,6 +165,13 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     if o.align_logs:
         f_aligned, offsets = align_log_offsets(points.f_c, points.ar_c, points.log_index,
                                                [k not in unknown for k in range(len(logs))])
+        if unknown and len(logs) >= 2:
+            f_aligned, by_map = align_by_map(f_aligned, points.ar_c, points.log_index,
+                                             [k in unknown for k in range(len(logs))],
+                                             _horizontal_map_fit(o))
+            moved = np.abs(by_map).max(axis=1) > 0
+            offsets = LogOffsets(offsets.shift_n + by_map, offsets.zero_points,
+                                 offsets.shifted | moved, moved)
         points = replace(points, f_c=f_aligned)
     group = points.speed_level
     table = CalibrationTable(points.f_c, points.ar_c, group=group)
@@ -169,7 +199,8 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     if offsets is not None and offsets.shifted.any():
         meta["log_force_offsets_n"] = [
             {"log": d.log_path, "shift_n": [float(x) for x in offsets.shift_n[k]],
-             "zero_points": int(offsets.zero_points[k]), "shifted": bool(offsets.shifted[k])}
+             "zero_points": int(offsets.zero_points[k]), "shifted": bool(offsets.shifted[k]),
+             "from": "map" if len(offsets.by_map) and offsets.by_map[k] else "zero"}
             for k, d in enumerate(logs)]
     if wind_fit is not None and wind_fit.warnings:
         meta["unknown_wind_warnings"] = list(wind_fit.warnings)

@@ -112,9 +112,14 @@ def run(args: argparse.Namespace) -> int:
             print(f"wrote {p}")
     for w in m.meta.get("log_force_offsets_n", []):
         x, y, z = w["shift_n"]
-        what = (f"shifted {x:+.3f} {y:+.3f} {z:+.3f} N (x y z, heading frame) to the logs' "
-                f"common zero" if w["shifted"] else "not shifted (no zero-airspeed points "
-                "with a known truth)")
+        if not w["shifted"]:
+            what = "not shifted (no zero-airspeed points with a known truth)"
+        elif w.get("from") == "map":
+            what = (f"shifted {x:+.3f} {y:+.3f} N (x y, heading frame), found from the map "
+                    f"(unknown wind: no known zero)")
+        else:
+            what = (f"shifted {x:+.3f} {y:+.3f} {z:+.3f} N (x y z, heading frame) to the "
+                    f"logs' common zero")
         print(f"log offset: {Path(w['log']).name}: {what}; {w['zero_points']} zero-airspeed "
               f"point(s)")
     for w in result.wind_windows:
