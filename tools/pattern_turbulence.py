@@ -1,11 +1,12 @@
 """What limits the steady-wind calibration pattern: the wind estimate, or each leg's turbulence.
 
-    python tools/pattern_turbulence.py --work DIR [--seeds 5]
+    python tools/pattern_turbulence.py --work DIR [--seeds 5] [--fast-passes K]
 
 DIR is a ``tools/bench_accuracy.py --work DIR`` directory (its flights and tunnel models are
-reused; nothing is flown here). Per seed, ``windd calibrate --truth unknown-steady``'s own
-code calibrates from ``pattern-steady-wind`` without the true wind; then the same points are
-refitted three ways, differing only in their targets A_r (heading frame C):
+reused; nothing is flown here but the extra fast passes). Per seed, ``windd calibrate
+--truth unknown-steady``'s own code calibrates from ``pattern-steady-wind`` without the true
+wind; then the same points are refitted four ways, differing only in their targets A_r
+(heading frame C):
 
 - **found wind**: W_found − v, the targets the calibration used;
 - **true mean wind**: W_true − v with W_true the simulated wind averaged over the level legs
@@ -15,6 +16,11 @@ refitted three ways, differing only in their targets A_r (heading frame C):
 - **true leg airspeed + ½ error**: halfway between the last and the first — each leg's
   target error (true leg airspeed − W_found + v) halved, as in air half as turbulent, or
   with each leg's error averaged over four times the legs (it falls as 1/√legs).
+
+With ``--fast-passes K`` also rows "pattern + k fast passes" (k = 1..K): calibrated from the
+pattern and k flights of ``pattern-steady-wind-fast`` (pass k flown with seed + 1000·k, the
+benchmark's first one; later ones into ``pattern-steady-wind-fast<k>``), found wind — how the
+error falls with more fast legs.
 
 Each map replays the ``tunnel-validation`` flight with the benchmark's still-air trim (as
 ``windd replay --bias-trim``) next to the tunnel-calibrated model, scored as the benchmark
@@ -38,12 +44,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_accuracy import (
+    SIM_SEED_OFFSET,
     TRIM_WINDOWS_S,
     TUNNEL_LEVELS,
     VEHICLE,
     _csv,
     load_flight,
     score,
+    simulate,
 )
 
 from windd.calib.calibrate import CalibrationOptions, calibrate
@@ -56,6 +64,7 @@ from windd.model_file import load_model
 
 PATTERN = "pattern-steady-wind"
 TUNNEL = "tunnel-validation"
+FAST = "pattern-steady-wind-fast"
 ROWS = ("tunnel-calibrated", "pattern, found wind", "pattern, true mean wind",
         "pattern, true leg airspeed", "pattern, true leg airspeed + ½ error")
 
@@ -80,7 +89,16 @@ def tunnel_scores(vehicle, model, flight) -> dict[str, float]:
     return {lv: res[lv]["speed_rmse"] for lv in res}
 
 
-def one_seed(work: Path, seed: int) -> dict:
+def fast_pass_dir(work: Path, seed: int, k: int) -> Path:
+    """Where fast pass k (1, 2, ...) of ``seed`` is flown: the benchmark's for k = 1."""
+    return work / f"seed{seed}" / (FAST if k == 1 else f"{FAST}{k}")
+
+
+def pass_row(k: int) -> str:
+    return f"pattern + {k} fast pass{'es' if k > 1 else ''}"
+
+
+def one_seed(work: Path, seed: int, fast_passes: int = 0) -> dict:
     vehicle = load_vehicle(VEHICLE)
     pdir, tdir = work / f"seed{seed}" / PATTERN, work / f"seed{seed}" / TUNNEL
     opts = CalibrationOptions(form="vector")
@@ -111,6 +129,12 @@ def one_seed(work: Path, seed: int) -> dict:
     models = {ROWS[0]: load_model(work / f"seed{seed}" / "model.npz", vehicle.name),
               ROWS[1]: refit(p.ar_c), ROWS[2]: refit(true_mean), ROWS[3]: refit(true_leg),
               ROWS[4]: refit(0.5 * (true_leg + p.ar_c))}
+    for k in range(1, fast_passes + 1):
+        simulate(FAST, seed + SIM_SEED_OFFSET[FAST] * k, fast_pass_dir(work, seed, k), None)
+        logs = [(pdir / "flight.tlog", "unknown-steady")] + [
+            (fast_pass_dir(work, seed, j) / "flight.tlog", "unknown-steady")
+            for j in range(1, k + 1)]
+        models[pass_row(k)] = calibrate(vehicle, logs, opts).model
     flight = load_flight(vehicle, tdir)
     return {
         "wind_found_m_s": float(np.hypot(*w_found)), "wind_true_m_s": float(np.hypot(*w_true)),
@@ -126,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--work", required=True, help="a tools/bench_accuracy.py --work directory")
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--fast-passes", type=int, default=0, metavar="K",
+                    help="also calibrate with 1..K fast passes (flown here when missing)")
     args = ap.parse_args(argv)
     work = Path(args.work)
     need = [work / f"seed{s}" / x for s in range(args.seeds)
@@ -136,15 +162,16 @@ def main(argv: list[str] | None = None) -> int:
               f"python tools/bench_accuracy.py --seeds {args.seeds} --work {work} first",
               file=sys.stderr)
         return 2
-    per_seed = [one_seed(work, s) for s in range(args.seeds)]
+    per_seed = [one_seed(work, s, args.fast_passes) for s in range(args.seeds)]
+    rows = (*ROWS, *(pass_row(k) for k in range(1, args.fast_passes + 1)))
     levels = [f"{v:g}" for v in TUNNEL_LEVELS]
     mean = {row: {lv: float(np.mean([s["tunnel_speed_rmse"][row][lv] for s in per_seed]))
-                  for lv in levels} for row in ROWS}
+                  for lv in levels} for row in rows}
     ref = mean[ROWS[0]]
     print(f"tunnel-validation speed RMSE (m/s, trimmed, mean of {args.seeds} seeds; "
           f"ratio to the tunnel-calibrated model)")
     print(f"  {'model':<38}" + "".join(f"{lv + ' m/s':>14}" for lv in levels))
-    for row in ROWS:
+    for row in rows:
         cells = "".join(f"{mean[row][lv]:>7.3f} ({mean[row][lv] / ref[lv]:.2f})" for lv in levels)
         print(f"  {row:<38}{cells}")
     print("per seed: wind found / true (m/s), leg target error RMS per axis (m/s), "
@@ -155,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{s['consecutive_leg_correlation']:+.2f} over {s['legs']} legs")
     out = {"tunnel_speed_rmse_mean": mean, "per_seed": per_seed,
            "ratio_to_tunnel": {row: {lv: mean[row][lv] / ref[lv] for lv in levels}
-                               for row in ROWS[1:]}}
+                               for row in rows[1:]}}
     print(json.dumps(out, sort_keys=True, default=lambda x: None if not math.isfinite(x) else x))
     return 0
 

@@ -27,3 +27,10 @@ def test_refuses_a_directory_without_the_benchmarks_flights(tmp_path: Path, caps
     assert pt.main(["--work", str(tmp_path), "--seeds", "2"]) == 2
     err = capsys.readouterr().err
     assert "pattern-steady-wind/flight.tlog" in err and "bench_accuracy.py" in err
+
+
+def test_fast_passes_reuse_the_benchmarks_first_pass(tmp_path: Path) -> None:
+    assert pt.fast_pass_dir(tmp_path, 2, 1) == tmp_path / "seed2" / "pattern-steady-wind-fast"
+    assert pt.fast_pass_dir(tmp_path, 2, 3) == tmp_path / "seed2" / "pattern-steady-wind-fast3"
+    assert [pt.pass_row(k) for k in (1, 2)] == ["pattern + 1 fast pass",
+                                                "pattern + 2 fast passes"]
