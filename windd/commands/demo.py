@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 DATA = Path(__file__).resolve().parents[1] / "data"
-VEHICLES = Path(__file__).resolve().parents[2] / "configs" / "vehicles"
+VEHICLES = DATA / "vehicles"  # configs/vehicles as installed with the package
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -21,7 +21,7 @@ RHO_AIR = 1.225
 
 G0 = 9.80665
 
-_VEHICLES = Path(__file__).resolve().parents[2] / "configs" / "vehicles"
+_VEHICLES = Path(__file__).resolve().parents[1] / "data" / "vehicles"  # = configs/vehicles, shipped
 
 
 @dataclass(frozen=True)
