@@ -200,7 +200,7 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
         meta["log_force_offsets_n"] = [
             {"log": d.log_path, "shift_n": [float(x) for x in offsets.shift_n[k]],
              "zero_points": int(offsets.zero_points[k]), "shifted": bool(offsets.shifted[k]),
-             "from": "map" if len(offsets.by_map) and offsets.by_map[k] else "zero"}
+             "from": "map" if offsets.by_map[k] else "zero"}
             for k, d in enumerate(logs)]
     if wind_fit is not None and wind_fit.warnings:
         meta["unknown_wind_warnings"] = list(wind_fit.warnings)

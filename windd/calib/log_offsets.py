@@ -30,7 +30,7 @@ apart), against which the map had been blurred.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,7 +47,7 @@ class LogOffsets:
     shift_n: np.ndarray
     zero_points: np.ndarray
     shifted: np.ndarray
-    by_map: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    by_map: np.ndarray
     """(L,) whether the shift came from the map (:func:`align_by_map`), not from a zero."""
 
 
@@ -74,14 +74,14 @@ def align_log_offsets(f_c: np.ndarray, ar_c: np.ndarray, log_index: np.ndarray,
     shift = np.zeros((n_logs, 3))
     shifted = np.zeros(n_logs, bool)
     if len(use) < 2:
-        return f, LogOffsets(shift, counts, shifted)
+        return f, LogOffsets(shift, counts, shifted, np.zeros(n_logs, bool))
     zeros = {j: f[zero & (li == j)].mean(axis=0) for j in use}
     common = np.mean([zeros[j] for j in use], axis=0)
     for j in use:
         shift[j] = common - zeros[j]
         f[li == j] += shift[j]
     shifted[use] = True
-    return f, LogOffsets(shift, counts, shifted)
+    return f, LogOffsets(shift, counts, shifted, np.zeros(n_logs, bool))
 
 
 MapFit = Callable[[np.ndarray, np.ndarray], Callable[[np.ndarray], np.ndarray]]
