@@ -150,6 +150,29 @@ def test_a_real_reboot_is_still_seen_and_resets(imu):
     assert pl.d.latest.estimate.valid and pl.d.latest.stamp_us < 3_500_000
 
 
+def test_a_confirmed_burst_from_the_future_is_undone_by_the_true_time_base():
+    """Found by fuzzing: three agreeing ATTITUDEs 1000 s ahead were confirmed as a new time
+    base; the other streams, reset, went on at the true time, the attitude stream stayed
+    rejected (its back-step never confirmed while they flowed) and the ESC times, borrowed
+    from the link clock, stayed 1000 s ahead: the aligner saw a reboot at every message."""
+    pl, _, hover = _pipeline()
+    for _ in range(3):
+        pl.feed([absurd_message("ATTITUDE", hover.t_us + 1_000_000_000, [0.0], [0])])
+    pl.feed(hover.frames(130))
+    assert pl.d.latest.estimate.valid, summary(pl)
+    assert pl.d.decoder.latest_time_us < hover.t_us + 1_000_000
+
+
+def test_one_stray_quaternion_does_not_mute_attitude():
+    """Found by fuzzing: one ATTITUDE_QUATERNION made every later ATTITUDE "superseded",
+    though no other quaternion came: the attitude went stale for good."""
+    pl, _, hover = _pipeline()
+    pl.feed([absurd_message("ATTITUDE_QUATERNION", hover.t_us, [0.0, 1.0, 0.0], [1])])
+    pl.feed(hover.frames(130))
+    assert pl.d.latest.estimate.valid, summary(pl)
+    assert pl.d.decoder.stats.rejected["superseded"] > 0   # while it was fresh
+
+
 def test_a_system_time_from_the_future_does_not_move_the_esc_clock():
     pl, _, hover = _pipeline()
     pl.feed([absurd_message("SYSTEM_TIME", 10**15, [], [])])

@@ -10,8 +10,10 @@ Inputs (frames and units as DESIGN.md):
 
 * ``ATTITUDE`` roll/pitch/yaw rad → quaternion (w, x, y, z) FRD→NED via
   :func:`windd.core.frames.euler_to_quat`; ``ATTITUDE_QUATERNION`` q1..q4 (normalised).
-  Once an ``ATTITUDE_QUATERNION`` has been accepted, ``ATTITUDE`` is "superseded" (both
-  describe the same estimate; the quaternion has no gimbal-lock singularity).
+  While ``ATTITUDE_QUATERNION`` flows (one accepted within :data:`QUAT_FRESH_US` of an
+  ``ATTITUDE``'s time), ``ATTITUDE`` is "superseded" (both describe the same estimate; the
+  quaternion has no gimbal-lock singularity); when the quaternions stop, ``ATTITUDE`` is
+  used again (found by fuzzing: one stray quaternion used to mute ``ATTITUDE`` for good).
 * ``HIGHRES_IMU`` x/y/zacc m/s² FRD, only when ``fields_updated`` has bits 0–2 set.
 * ``LOCAL_POSITION_NED`` vx/vy/vz m/s NED.
 * Thrust: ``ESC_TELEMETRY_1_TO_4`` / ``_5_TO_8`` / ``_9_TO_12`` (rpm, 4 ESCs each),
@@ -43,7 +45,12 @@ mapping plus :data:`TIME_AHEAD_US`); a message stamped later is a jump — and
 ``confirm_jumps`` — a jump (ahead of the horizon, or back by more than
 :data:`REBOOT_BACKSTEP_US`) is taken as a new time base only when that many consecutive
 jump messages agree with each other (within :data:`REBOOT_BACKSTEP_US`); until then each
-is rejected as ``time_jump``.
+is rejected as ``time_jump``. With the guards on, a message more than
+:data:`REBOOT_BACKSTEP_US` behind the link's latest time is such a jump too, whatever its
+own stream's last time: a wild burst that was confirmed as a new time base is undone by the
+next ``confirm_jumps`` messages of the true one (found by fuzzing: three agreeing ATTITUDEs
+1000 s ahead used to leave the attitude stream rejected, and the ESC stamps 1000 s ahead,
+for good).
 
 Nothing non-finite leaves the decoder. Rejection kinds (:data:`REJECT_KINDS`) are counted
 in :class:`DecodeStats`.
@@ -76,6 +83,8 @@ REJECT_KINDS = (
 )
 
 QUAT_NORM_TOL = 0.01
+QUAT_FRESH_US = 500_000
+"""An ``ATTITUDE_QUATERNION`` this recent (µs) supersedes ``ATTITUDE``."""
 """Largest accepted | |q| − 1 | of an ATTITUDE_QUATERNION (dimensionless)."""
 ACCEL_MAX_MS2 = 400.0
 """Largest accepted |specific force| component, m/s² (≈ 40 g; IMUs clip at 16–32 g)."""
@@ -210,7 +219,7 @@ class MavlinkDecoder:
         self.latest_time_us: int | None = None
         """Latest autopilot time (µs since boot) seen on this link, or None."""
         self._t_att = self._t_imu = self._t_vel = self._t_rpm = self._t_pwm = -1
-        self._have_quat = False
+        self._t_quat = -1
         self._jump: tuple[int, int] | None = None
         width = self.rotors or 0
         self._rpm: list[float] = [0.0] * width
@@ -268,7 +277,13 @@ class MavlinkDecoder:
         says nothing against a pending jump of the timestamped streams."""
         h = self.horizon_us
         ahead = h is not None and t > h
-        if not ahead:
+        # With the live-link guards on, a stream back by more than a reboot step from the
+        # link's own clock is a jump too, even when its own last time is older still (it
+        # was just reset): else a wrongly confirmed jump of one stream leaves it, and the
+        # ESC times borrowed from the link clock, in another time base for good.
+        behind = (own_time and self.confirm_jumps > 1 and self.latest_time_us is not None
+                  and t < self.latest_time_us - REBOOT_BACKSTEP_US)
+        if not (ahead or behind):
             if t > last or (allow_equal and t == last):
                 if own_time:
                     self._jump = None
@@ -304,14 +319,14 @@ class MavlinkDecoder:
         self._reject("bad_data", mtype)
 
     def _attitude(self, msg: Any, mtype: str) -> AttitudeIn | None:
-        if self._have_quat:
+        t = msg.time_boot_ms * 1000
+        if self._t_quat >= 0 and t - self._t_quat <= QUAT_FRESH_US:
             self._reject("superseded", mtype)
             return None
         r, p, y = msg.roll, msg.pitch, msg.yaw
         if not (abs(r) <= _PI and abs(p) <= _HALF_PI and abs(y) <= _TWO_PI):
             self._reject(_classify((r, p, y)), mtype)
             return None
-        t = msg.time_boot_ms * 1000
         if not self._check_time(t, self._t_att, mtype):
             return None
         self._t_att = t
@@ -333,7 +348,7 @@ class MavlinkDecoder:
         if not self._check_time(t, self._t_att, mtype):
             return None
         self._t_att = t
-        self._have_quat = True
+        self._t_quat = t
         self._clock(t)
         self.stats.accepted[mtype] += 1
         return AttitudeIn(t, (w / n, x / n, y / n, z / n))
