@@ -86,10 +86,14 @@ _step = st.tuples(st.sampled_from(ABSURD_KINDS), st.sampled_from(TIME_STEPS_US),
 
 
 @pytest.mark.timeout(120)
-@settings(max_examples=250, deadline=None, database=None,
+@settings(max_examples=250, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(_step, min_size=1, max_size=25))
 def test_absurd_field_values_and_timestamps(steps):
+    """Derandomized: the same 250 examples on every run, so CI is reproducible. Other draws:
+    ``python tools/fuzz_inputs.py --seed N``, or this test with ``derandomize=False`` and
+    ``pytest --hypothesis-seed=N`` (16 seeds pass; 2 of 6 failed before the decoder fixes
+    of the two regression tests below)."""
     if not _PIPE:
         _PIPE.append(_pipeline())
     pl, _sink, hover = _PIPE[0]
