@@ -83,9 +83,9 @@ REJECT_KINDS = (
 )
 
 QUAT_NORM_TOL = 0.01
+"""Largest accepted | |q| − 1 | of an ATTITUDE_QUATERNION (dimensionless)."""
 QUAT_FRESH_US = 500_000
 """An ``ATTITUDE_QUATERNION`` this recent (µs) supersedes ``ATTITUDE``."""
-"""Largest accepted | |q| − 1 | of an ATTITUDE_QUATERNION (dimensionless)."""
 ACCEL_MAX_MS2 = 400.0
 """Largest accepted |specific force| component, m/s² (≈ 40 g; IMUs clip at 16–32 g)."""
 VEL_MAX_MS = 150.0
