@@ -14,6 +14,10 @@ The paper fits V_v = Σ_{k=1..K} c_k f̂_z^k. Two deliberate departures, both ph
   Beyond the largest f_h of the calibration (``fh_max``) the f_h terms are held at their
   value there: translational lift saturates (V²/(V² + v_h²) → 1), a polynomial does not.
 
+A polynomial never extrapolates: outside the calibrated f_z interval (``fz_lo``, ``fz_hi``)
+the model holds its edge value (the estimator flags such a force as EXTRAPOLATED); a
+degree-5 polynomial a few newtons beyond its data reads tens of m/s.
+
 Target: A_r,z (m/s, NED: positive = air moving down past the vehicle, as when it climbs).
 """
 
@@ -43,6 +47,9 @@ class VerticalModel:
     fh_coeffs: tuple[float, ...] = ()
     fh_max: float = math.inf
     """Largest f_h (N) of the calibration; the f_h terms are constant beyond it."""
+    fz_lo: float = -math.inf
+    fz_hi: float = math.inf
+    """Calibrated f_z interval (N); f_z is held at its edges beyond it."""
 
     @property
     def degree(self) -> int:
@@ -51,6 +58,7 @@ class VerticalModel:
 
     def eval1(self, fz: float, fh: float) -> float:
         """One value (m/s)."""
+        fz = min(max(fz, self.fz_lo), self.fz_hi)
         acc = 0.0
         for c in reversed(self.fz_coeffs):
             acc = acc * fz + c
@@ -62,7 +70,8 @@ class VerticalModel:
 
     def __call__(self, fz: np.ndarray, fh: np.ndarray) -> np.ndarray:
         """Values (N,) for forces (N,), (N,)."""
-        out = P.polyval(np.asarray(fz, float), self.fz_coeffs)
+        out = P.polyval(np.clip(np.asarray(fz, float), self.fz_lo, self.fz_hi),
+                        self.fz_coeffs)
         if self.fh_coeffs:
             fh = np.minimum(np.asarray(fh, float), self.fh_max)
             out = out + P.polyval(fh, (0.0, *self.fh_coeffs))
@@ -70,37 +79,76 @@ class VerticalModel:
 
 
 def fit_vertical(fz: np.ndarray, fh: np.ndarray, target: np.ndarray, degree: int,
-                 h_degree: int = 0) -> VerticalModel:
-    """Least-squares fit of the given degrees (f_h,max = the largest f_h given)."""
+                 h_degree: int = 0, weights: np.ndarray | None = None, clamp: bool = True
+                 ) -> VerticalModel:
+    """(Weighted) least-squares fit of the given degrees (f_h,max = the largest f_h given;
+    with ``clamp`` f_z is held within the data's interval, else it is free — as the
+    cross-validation scores the polynomial's shape)."""
     fh = np.asarray(fh, float)
     a = _design(np.asarray(fz, float), fh, degree, h_degree)
-    coef, *_ = np.linalg.lstsq(a, np.asarray(target, float), rcond=None)
+    y = np.asarray(target, float)
+    if weights is not None:
+        sw = np.sqrt(np.asarray(weights, float))
+        a, y = a * sw[:, None], y * sw
+    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+    fz = np.asarray(fz, float)
     return VerticalModel(tuple(float(c) for c in coef[: degree + 1]),
                          tuple(float(c) for c in coef[degree + 1 :]),
-                         float(fh.max()) if h_degree > 0 and len(fh) else math.inf)
+                         float(fh.max()) if h_degree > 0 and len(fh) else math.inf,
+                         float(fz.min()) if clamp and len(fz) else -math.inf,
+                         float(fz.max()) if clamp and len(fz) else math.inf)
+
+
+def vertical_cv_residuals(fz: np.ndarray, fh: np.ndarray, target: np.ndarray, degree: int,
+                          h_degree: int, tests: list[np.ndarray],
+                          weights: np.ndarray | None = None) -> np.ndarray:
+    """Held-out residuals (prediction − target, m/s) of every point, each from the fold of
+    ``tests`` that leaves it out (NaN where a fold had too few points to fit)."""
+    fz, fh, target = (np.asarray(x, float) for x in (fz, fh, target))
+    out = np.full_like(target, np.nan)
+    idx = np.arange(len(fz))
+    for test in tests:
+        train = np.setdiff1d(idx, test)
+        if len(train) <= degree + 1 + h_degree:
+            continue
+        w = None if weights is None else np.asarray(weights, float)[train]
+        model = fit_vertical(fz[train], fh[train], target[train], degree, h_degree, w,
+                             clamp=False)
+        out[test] = model(fz[test], fh[test]) - target[test]
+    return out
+
+
+def _rms(r: np.ndarray, weights: np.ndarray | None) -> float:
+    ok = np.isfinite(r)
+    if not ok.any():
+        return math.inf
+    w = np.ones(len(r)) if weights is None else np.asarray(weights, float)
+    return math.sqrt(float((w[ok] * r[ok] ** 2).sum() / w[ok].sum()))
 
 
 def vertical_cv_error(fz: np.ndarray, fh: np.ndarray, target: np.ndarray, degree: int,
-                      h_degree: int, folds: int = 5, seed: int = 0) -> float:
-    """K-fold cross-validated RMS error (m/s) of a vertical model of the given degrees."""
-    sq = 0.0
-    idx = np.arange(len(fz))
-    for test in kfold_indices(len(fz), folds, seed):
-        train = np.setdiff1d(idx, test)
-        model = fit_vertical(fz[train], fh[train], target[train], degree, h_degree)
-        sq += float(((model(fz[test], fh[test]) - target[test]) ** 2).sum())
-    return math.sqrt(sq / len(fz))
+                      h_degree: int, folds: int = 5, seed: int = 0,
+                      tests: list[np.ndarray] | None = None,
+                      weights: np.ndarray | None = None) -> float:
+    """Cross-validated (weighted) RMS error (m/s) of a vertical model of the given degrees;
+    folds ``tests``, else ``folds``-fold."""
+    tests = tests if tests is not None else kfold_indices(len(fz), folds, seed)
+    return _rms(vertical_cv_residuals(fz, fh, target, degree, h_degree, tests, weights),
+                weights)
 
 
 def choose_vertical(fz: np.ndarray, fh: np.ndarray, target: np.ndarray,
                     degrees: tuple[int, ...] = (1, 2, 3, 4, 5),
                     h_degrees: tuple[int, ...] = (0, 1, 2, 3, 4), folds: int = 5,
-                    seed: int = 0) -> tuple[tuple[int, int], dict[tuple[int, int], float]]:
+                    seed: int = 0, tests: list[np.ndarray] | None = None,
+                    weights: np.ndarray | None = None
+                    ) -> tuple[tuple[int, int], dict[tuple[int, int], float]]:
     """(K, J) with the lowest CV error (ties → the simpler model), and every score."""
     fz, fh, target = (np.asarray(x, float) for x in (fz, fh, target))
-    need = len(fz) // folds * (folds - 1)
+    tests = tests if tests is not None else kfold_indices(len(fz), folds, seed)
+    need = min(len(fz) - len(t) for t in tests)
     scores = {
-        (k, j): vertical_cv_error(fz, fh, target, k, j, folds, seed)
+        (k, j): vertical_cv_error(fz, fh, target, k, j, tests=tests, weights=weights)
         for k in degrees for j in h_degrees if k + 1 + j < need
     }
     best = min(scores, key=lambda kj: (round(scores[kj], 12), kj[0] + kj[1]))
