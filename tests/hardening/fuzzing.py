@@ -98,7 +98,8 @@ class Pipeline:
     def check_state(self) -> None:
         d = self.d
         e = d.estimator
-        for name, st in (("observer", e._obs.f_hat), ("velocity observer", e._vobs.f_hat),
+        for name, st in (("observer", e._obs.y), ("velocity observer", e._vobs.y),
+                         ("load observer", e._lobs.y), ("body-frame channels", e._chf.y),
                          ("dynamic filter", e._y)):
             assert st is None or all(math.isfinite(v) for v in st), (name, st)
         al = d.aligner

@@ -1,7 +1,13 @@
-"""The wind estimator: observer → heading frame → force-to-wind map → wind triangle → filter.
+"""The wind estimator: observer → map frame → force-to-wind map → wind triangle → filter.
 
 One :class:`WindEstimator` serves the daemon (``step`` per 50 Hz tick), replay and
-calibration (``run_batch`` over a whole log); the two give the same numbers to 1e-9.
+calibration (``run_batch`` over a whole log, ``airflow_targets`` for the calibration's
+lag-matched targets); ``step`` and ``run_batch`` give the same numbers to 1e-9.
+
+Map frames (:data:`~windd.core.estimates.FRAMES`): ``body`` — the force and the airflow in
+the body's x-y plane, lag-matched through the observer's own response
+(:mod:`windd.core.body_frame`); ``heading`` — the paper's frame C, the NED force rotated by
+the measured yaw. A model records the frame it was calibrated in.
 
 Wind triangle (seed issue 4): with A_r = A_w − v, the wind is A_w = A_r + v (the paper's
 "A_w = A_r − ṗ" would report −2v for a vehicle moving at v in still air). Lag matching
@@ -20,121 +26,41 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
-from enum import IntFlag
 
 import numpy as np
 
+from windd.core import body_frame as bf
 from windd.core import frames
-from windd.core.dynamic_filter import FilterSchedule, scheduled_filter_batch
+from windd.core.dynamic_filter import scheduled_filter_batch
+from windd.core.estimates import (
+    FRAMES,
+    INVALIDATING,
+    Estimate,
+    EstimateBatch,
+    EstimateFlag,
+    EstimatorParams,
+    ModelMismatchError,
+)
 from windd.core.observer import (
-    ForceObserver,
+    G0,
+    ChannelFilter,
     first_order_batch,
     measured_force,
     measured_force_batch,
     observer_alpha,
 )
 from windd.core.telemetry import Sample, SampleBatch, SampleFlag
-from windd.core.thrust import ThrustModel
 from windd.core.wind_model import WindModel
 
+__all__ = ["Estimate", "EstimateBatch", "EstimateFlag", "EstimatorParams",
+           "ModelMismatchError", "WindEstimator"]
+
 NAN3 = (math.nan, math.nan, math.nan)
-
-
-class ModelMismatchError(ValueError):
-    """The model was calibrated with other estimator settings than the ones given."""
-
-
-class EstimateFlag(IntFlag):
-    """State of one estimate; ``valid`` ⇔ none of NO_MODEL, INPUT_INVALID, WARMING_UP."""
-
-    OK = 0
-    NO_MODEL = 1
-    INPUT_INVALID = 2
-    WARMING_UP = 4
-    EXTRAPOLATED = 8
-    """Force outside the calibrated range: still reported, σ grown, flag set."""
-    RESET = 16
-    """This tick started the estimator afresh."""
-
-
-_INVALIDATING = EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
-
-
-@dataclass(frozen=True)
-class EstimatorParams:
-    """Everything the estimator needs besides the model. Units in the names."""
-
-    mass_kg: float
-    gains_kg_s: tuple[float, float, float]
-    thrust: ThrustModel
-    dt_s: float = 0.02
-    schedule: FilterSchedule = field(default_factory=FilterSchedule)
-    lag_matching: bool = True
-    form: str | None = None
-    """Horizontal form override ("vector" | "scalar" | "hybrid"); None = the model's own."""
-    max_gap_s: float = 0.5
-    warmup_s: float = 2.0
-    horizontal_input: str = "full"
-    """"full": R (m a_imu + u_f e3), the paper's; "thrust-free": the horizontal force without
-    the body-z component the thrust model enters (see observer.measured_force_batch)."""
-
-
-@dataclass(frozen=True, slots=True)
-class Estimate:
-    """One tick's result. NED, m/s, "towards"; NaN wherever not ``valid``.
-
-    ``wind_n``: A_w; ``air_rel_n``: filtered A_r = A_w − v; ``force_c``: observer force in
-    the heading frame C (N; known whenever the inputs were usable); ``sigma_h``: 1-σ per
-    horizontal axis, ``sigma_v``: vertical 1-σ (m/s).
-    """
-
-    time_us: int
-    wind_n: tuple[float, float, float]
-    air_rel_n: tuple[float, float, float]
-    force_c: tuple[float, float, float]
-    sigma_h: float
-    sigma_v: float
-    flags: EstimateFlag
-
-    @property
-    def valid(self) -> bool:
-        """True when the wind is a current estimate."""
-        return not (int(self.flags) & _BAD)
-
-    @property
-    def speed_h(self) -> float:
-        """Horizontal wind speed (m/s)."""
-        return math.hypot(self.wind_n[0], self.wind_n[1])
-
-    @property
-    def dir_from_deg(self) -> float:
-        """Direction the wind comes from (deg clockwise from north), for display."""
-        return frames.direction_from_deg(self.wind_n[0], self.wind_n[1])
-
-
-@dataclass(frozen=True)
-class EstimateBatch:
-    """Columnar estimates: ``time_us`` (N,), ``wind_n``/``air_rel_n``/``force_c`` (N, 3),
-    ``sigma_h``/``sigma_v`` (N,), ``flags`` (N,) EstimateFlag bits, ``valid`` (N,) bool."""
-
-    time_us: np.ndarray
-    wind_n: np.ndarray
-    air_rel_n: np.ndarray
-    force_c: np.ndarray
-    sigma_h: np.ndarray
-    sigma_v: np.ndarray
-    flags: np.ndarray
-    valid: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.time_us)
-
-
 _REBOOT = int(SampleFlag.REBOOT)
-_BAD = int(_INVALIDATING)
-_RESET, _WARM, _NOMODEL, _EXTRAP = (int(f) for f in (
-    EstimateFlag.RESET, EstimateFlag.WARMING_UP, EstimateFlag.NO_MODEL, EstimateFlag.EXTRAPOLATED))
+_BAD = int(INVALIDATING)
+_RESET, _WARM, _NOMODEL, _EXTRAP, _TILT = (int(f) for f in (
+    EstimateFlag.RESET, EstimateFlag.WARMING_UP, EstimateFlag.NO_MODEL,
+    EstimateFlag.EXTRAPOLATED, EstimateFlag.TILT_LIMIT))
 
 
 class WindEstimator:
@@ -143,34 +69,51 @@ class WindEstimator:
     def __init__(self, params: EstimatorParams, model: WindModel | None = None):
         self.params = params
         self._alpha_obs = observer_alpha(params.mass_kg, params.gains_kg_s, params.dt_s)
-        self._obs = ForceObserver(params.mass_kg, params.gains_kg_s, params.dt_s)
-        self._vobs = ForceObserver(params.mass_kg, params.gains_kg_s, params.dt_s)
+        self._alpha_ch = bf.channel_alphas(self._alpha_obs)
         if params.horizontal_input not in ("full", "thrust-free"):
             raise ValueError(f"horizontal_input must be full or thrust-free, "
                              f"got {params.horizontal_input!r}")
+        if params.frame is not None and params.frame not in FRAMES:
+            raise ValueError(f"frame must be one of {FRAMES}, got {params.frame!r}")
         self._thrust_free = params.horizontal_input == "thrust-free"
+        a = self._alpha_obs
+        self._obs = ChannelFilter(a)           # heading frame: NED force
+        self._vobs = ChannelFilter(a)          # heading frame: NED velocity
+        self._lobs = ChannelFilter(a[2:])      # heading frame: load factor
+        self._chf = ChannelFilter(self._alpha_ch)  # body frame: every channel
+        self.frame = params.frame or "heading"
         self.set_model(model)
         self.reset()
 
     def set_model(self, model: WindModel | None) -> None:
         """Use ``model`` from the next step on, keeping the observer and filter state (for an
         online bias trim: the same airframe's model with moved training forces)."""
-        trained = model.meta.get("horizontal_input", "full") if model else None
-        if model is not None and trained != self.params.horizontal_input:
-            raise ModelMismatchError(f"the model was calibrated with horizontal_input {trained!r}, "
-                             f"the estimator is set to {self.params.horizontal_input!r}")
-        form = self.params.form or (model.form if model else "vector")
+        p = self.params
+        frame = p.frame or (model.frame if model is not None else self.frame)
+        if model is not None and model.frame != frame:
+            raise ModelMismatchError(f"the model was calibrated in the {model.frame!r} frame, "
+                                     f"the estimator is set to {frame!r}")
+        if model is not None and frame == "heading":
+            trained = model.meta.get("horizontal_input", "full")
+            if trained != p.horizontal_input:
+                raise ModelMismatchError(
+                    f"the model was calibrated with horizontal_input {trained!r}, the "
+                    f"estimator is set to {p.horizontal_input!r}")
+        form = p.form or (model.form if model else "vector")
         if model is not None and form == "hybrid" and model.direction is None:
             raise ModelMismatchError("the hybrid form needs a model with a direction model "
                                      "(fit_wind_model or a model file of schema ≥ 1 gives one)")
+        if frame != self.frame:
+            self.frame = frame
+            self.reset()
         self.model = model
         self._form = form
         self._sigma_h = model.sigma_h_table(self._form) if model else None
 
     def reset(self) -> None:
         """Forget all state; the next usable sample starts afresh."""
-        self._obs.reset()
-        self._vobs.reset()
+        for f in (self._obs, self._vobs, self._lobs, self._chf):
+            f.reset()
         self._y: tuple[float, float, float] | None = None
         self._last_us: int | None = None
         self._start_us = 0
@@ -191,11 +134,16 @@ class WindEstimator:
             and math.isfinite(total)
             and 0.25 < q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 2.25
         )
+        body = self.frame == "body"
         if usable:
             dcm = frames.quat_to_dcm(*s.q)
-            f_meas = measured_force(dcm, s.accel_b, p.thrust.total(s.thrust), p.mass_kg,
-                                    self._thrust_free)
-            usable = math.isfinite(f_meas[0] + f_meas[1] + f_meas[2])
+            u = p.thrust.total(s.thrust)
+            if body:
+                raw = bf.raw_channels1(dcm, s.accel_b, u, s.vel_n, p.mass_kg)
+                usable = math.isfinite(sum(raw))
+            else:
+                f_meas = measured_force(dcm, s.accel_b, u, p.mass_kg, self._thrust_free)
+                usable = math.isfinite(f_meas[0] + f_meas[1] + f_meas[2])
         if not usable:
             return Estimate(s.time_us, NAN3, NAN3, NAN3, math.nan, math.nan,
                             EstimateFlag.INPUT_INVALID)
@@ -204,30 +152,43 @@ class WindEstimator:
         last = self._last_us
         if (self._pending_reset or last is None or s.time_us < last
                 or s.time_us - last > p.max_gap_s * 1e6):
-            self._obs.reset()
-            self._vobs.reset()
+            for f in (self._obs, self._vobs, self._lobs, self._chf):
+                f.reset()
             self._y = None
             self._start_us = s.time_us
             self._pending_reset = False
             flags |= _RESET
         self._last_us = s.time_us
 
-        fx, fy, fz = self._obs.step(f_meas)
-        vf = self._vobs.step(s.vel_n)
-        yaw = frames.yaw_of_dcm(dcm)
-        cx, cy = frames.ned_to_heading(fx, fy, yaw)
-        force_c = (cx, cy, fz)
+        if body:
+            ch = self._chf.step(raw)
+            force_c = (ch[0], ch[1], ch[2])
+            load = ch[12]
+            vf = (ch[13], ch[14], ch[11])
+        else:
+            fx, fy, fz = self._obs.step(f_meas)
+            vf = tuple(self._vobs.step(s.vel_n))
+            load = self._lobs.step((-s.accel_b[2] / G0,))[0]
+            yaw = frames.yaw_of_dcm(dcm)
+            cx, cy = frames.ned_to_heading(fx, fy, yaw)
+            force_c = (cx, cy, fz)
         if s.time_us - self._start_us < p.warmup_s * 1e6:
             flags |= _WARM
         model = self.model
         if model is None:
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
-                            EstimateFlag(flags | _NOMODEL))
+                            EstimateFlag(flags | _NOMODEL), load)
 
-        ax_c, ay_c, az = model.predict1(cx, cy, fz, self._form)
-        an, ae = frames.heading_to_ned(ax_c, ay_c, yaw)
-        speed = math.hypot(an, ae)
-        x = (an + vf[0], ae + vf[1], az + vf[2]) if p.lag_matching else (an, ae, az)
+        ax_c, ay_c, az = model.predict1(*force_c, self._form, load)
+        speed = math.hypot(ax_c, ay_c)
+        if body:
+            x = bf.solve_wind1(ch if p.lag_matching else raw, ax_c, ay_c, az, p.lag_matching)
+            if x is None:
+                return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
+                                EstimateFlag(flags | _TILT), load)
+        else:
+            an, ae = frames.heading_to_ned(ax_c, ay_c, yaw)
+            x = (an + vf[0], ae + vf[1], az + vf[2]) if p.lag_matching else (an, ae, az)
         y = self._y
         if y is None:
             y = x
@@ -242,21 +203,20 @@ class WindEstimator:
             v = s.vel_n
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
-        if model.range.outside1(cx, cy, fz):
+        if model.outside1(*force_c, load):
             flags |= _EXTRAP
         if flags & _BAD:
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
-                            EstimateFlag(flags))
+                            EstimateFlag(flags), load)
         sig_h = self._sigma_h.eval1(speed)  # type: ignore[union-attr]
         sig_v = model.sigma_v.eval1(abs(az))
-        return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags))
+        return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags), load)
 
     # -- batch -------------------------------------------------------------------------
-    def run_batch(self, b: SampleBatch) -> EstimateBatch:
-        """The estimates of ``step`` over every sample of ``b``, from a fresh state.
-
-        Leaves this estimator's streaming state untouched.
-        """
+    def _front_batch(self, b: SampleBatch) -> dict:
+        """Per-tick front end of ``run_batch``: usable ticks ``idx``, their DCMs, raw
+        channels (body) or measured NED force (heading), segment ``bounds`` (positions in
+        ``idx`` where the estimator starts afresh) and the input flags."""
         p = self.params
         n = len(b)
         q = np.asarray(b.q, float)
@@ -270,15 +230,15 @@ class WindEstimator:
         usable = (flags_in == 0) & np.isfinite(total) & (qn2 > 0.25) & (qn2 < 2.25)
         idx = np.flatnonzero(usable)
         dcm = frames.quat_to_dcm_batch(q[idx]) if len(idx) else np.zeros((0, 3, 3))
+        u = p.thrust.total_batch(b.thrust[idx])
+        acc = np.asarray(b.accel_b, float)[idx]
         with np.errstate(all="ignore"):
-            f_meas = measured_force_batch(dcm, b.accel_b[idx],
-                                          p.thrust.total_batch(b.thrust[idx]), p.mass_kg,
-                                          self._thrust_free)
-        ok = np.isfinite(f_meas).all(axis=1)
-        idx, dcm, f_meas = idx[ok], dcm[ok], f_meas[ok]
-
-        flags = np.full(n, int(EstimateFlag.INPUT_INVALID), np.int64)
-        flags[idx] = 0
+            if self.frame == "body":
+                raw = bf.raw_channels(dcm, acc, u, np.asarray(b.vel_n, float)[idx], p.mass_kg)
+            else:
+                raw = measured_force_batch(dcm, acc, u, p.mass_kg, self._thrust_free)
+        ok = np.isfinite(raw).all(axis=1)
+        idx, dcm, raw, acc = idx[ok], dcm[ok], raw[ok], acc[ok]
         t = np.asarray(b.time_us, np.int64)
         tu = t[idx]
         # Segment starts: the first usable sample, and any usable sample after a reboot
@@ -290,54 +250,138 @@ class WindEstimator:
             dt = np.diff(tu)
             rb = reboot_seen[idx]
             starts[1:] = (dt < 0) | (dt > p.max_gap_s * 1e6) | (rb[1:] != rb[:-1])
+        bounds = np.append(np.flatnonzero(starts), len(idx))
+        return {"n": n, "t": t, "idx": idx, "dcm": dcm, "raw": raw, "acc": acc,
+                "starts": starts, "bounds": bounds}
+
+    def _filtered(self, x: np.ndarray, bounds: np.ndarray, alpha: tuple[float, ...]
+                  ) -> np.ndarray:
+        out = np.empty_like(x)
+        for s0, s1 in itertools.pairwise(bounds):
+            out[s0:s1] = first_order_batch(x[s0:s1], alpha)
+        return out
+
+    def airflow_targets(self, b: SampleBatch, ar_n: np.ndarray) -> np.ndarray:
+        """The calibration targets (N, 3) of a log whose true relative air velocity is
+        ``ar_n`` (N, 3) NED m/s: the airflow the maps must return where the estimator runs —
+        passed through the observer's own response (lag matching), in the map frame (x, y)
+        and NED (z). NaN where the sample is unusable or ``ar_n`` unknown."""
+        fr = self._front_batch(b)
+        idx, bounds = fr["idx"], fr["bounds"]
+        out = np.full((fr["n"], 3), np.nan)
+        ar = np.asarray(ar_n, float)[idx]
+        if self.frame == "body":
+            raw = bf.airflow_channels(fr["dcm"], ar)
+            alpha = (self._alpha_obs[0], self._alpha_obs[1], self._alpha_obs[2])
+            out[idx] = self._filtered_nan(raw, bounds, alpha)
+        else:
+            f = self._filtered_nan(ar, bounds, self._alpha_obs)
+            yaw = frames.yaw_of_dcm_batch(fr["dcm"])
+            f[:, :2] = frames.ned_to_heading_batch(f[:, :2], yaw)
+            out[idx] = f
+        return out
+
+    def _filtered_nan(self, x: np.ndarray, bounds: np.ndarray, alpha: tuple[float, ...]
+                      ) -> np.ndarray:
+        """:meth:`_filtered` where runs of NaN (truth not covering) restart the filter."""
+        ok = np.isfinite(x).all(axis=1)
+        out = np.full_like(x, np.nan)
+        if not ok.any():
+            return out
+        cuts = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))
+        runs = set(bounds.tolist()) | set(cuts.tolist())
+        edges = np.array(sorted(runs))
+        for s0, s1 in itertools.pairwise(edges):
+            if ok[s0]:
+                out[s0:s1] = first_order_batch(x[s0:s1], alpha)
+        return out
+
+    def run_batch(self, b: SampleBatch) -> EstimateBatch:
+        """The estimates of ``step`` over every sample of ``b``, from a fresh state.
+
+        Leaves this estimator's streaming state untouched.
+        """
+        p = self.params
+        fr = self._front_batch(b)
+        n, t, idx, bounds, starts = fr["n"], fr["t"], fr["idx"], fr["bounds"], fr["starts"]
+        flags = np.full(n, int(EstimateFlag.INPUT_INVALID), np.int64)
+        flags[idx] = 0
+        tu = t[idx]
         seg_id = np.cumsum(starts) - 1
-        flags[idx[starts]] |= int(EstimateFlag.RESET)
+        flags[idx[starts]] |= _RESET
         seg_start_t = tu[starts][seg_id] if len(idx) else tu
         warming = (tu - seg_start_t) < p.warmup_s * 1e6
-        flags[idx[warming]] |= int(EstimateFlag.WARMING_UP)
+        flags[idx[warming]] |= _WARM
 
-        bounds = np.append(np.flatnonzero(starts), len(idx))
-        f_hat = np.empty_like(f_meas)
-        v_f = np.empty((len(idx), 3))
-        vel = np.asarray(b.vel_n, float)[idx]
-        for s0, s1 in itertools.pairwise(bounds):
-            f_hat[s0:s1] = first_order_batch(f_meas[s0:s1], self._alpha_obs)
-            v_f[s0:s1] = first_order_batch(vel[s0:s1], self._alpha_obs)
-        yaw = frames.yaw_of_dcm_batch(dcm)
-        force_c = np.empty_like(f_hat)
-        force_c[:, :2] = frames.ned_to_heading_batch(f_hat[:, :2], yaw)
-        force_c[:, 2] = f_hat[:, 2]
+        if self.frame == "body":
+            ch = self._filtered(fr["raw"], bounds, self._alpha_ch)
+            force_c = ch[:, :3].copy()
+            load = ch[:, 12].copy()
+            v_f = ch[:, [13, 14, 11]]
+        else:
+            f_hat = self._filtered(fr["raw"], bounds, self._alpha_obs)
+            vel = np.asarray(b.vel_n, float)[idx]
+            v_f = self._filtered(vel, bounds, self._alpha_obs)
+            load = self._filtered(-fr["acc"][:, 2:3] / G0, bounds, self._alpha_obs[2:])[:, 0]
+            yaw = frames.yaw_of_dcm_batch(fr["dcm"])
+            force_c = np.empty_like(f_hat)
+            force_c[:, :2] = frames.ned_to_heading_batch(f_hat[:, :2], yaw)
+            force_c[:, 2] = f_hat[:, 2]
 
         out_force = np.full((n, 3), np.nan)
         out_force[idx] = force_c
+        out_load = np.full(n, np.nan)
+        out_load[idx] = load
         wind = np.full((n, 3), np.nan)
         air = np.full((n, 3), np.nan)
         sig_h = np.full(n, np.nan)
         sig_v = np.full(n, np.nan)
         model = self.model
         if model is None:
-            flags[idx] |= int(EstimateFlag.NO_MODEL)
+            flags[idx] |= _NOMODEL
         else:
-            ar_c = model.predict(force_c, self._form)
-            ar_n = np.empty_like(ar_c)
-            ar_n[:, :2] = frames.heading_to_ned_batch(ar_c[:, :2], yaw)
-            ar_n[:, 2] = ar_c[:, 2]
-            speed = np.hypot(ar_n[:, 0], ar_n[:, 1])
-            x = ar_n + v_f if p.lag_matching else ar_n
-            alpha = p.schedule.alpha(speed, p.dt_s)
-            y = np.empty_like(x)
-            for s0, s1 in itertools.pairwise(bounds):
-                y[s0:s1] = scheduled_filter_batch(x[s0:s1], alpha[s0:s1])
+            ar_c = model.predict(force_c, self._form, load)
+            speed = np.hypot(ar_c[:, 0], ar_c[:, 1])
+            if self.frame == "body":
+                x, solved = bf.solve_wind(ch if p.lag_matching else fr["raw"], ar_c,
+                                          p.lag_matching)
+                flags[idx[~solved]] |= _TILT
+            else:
+                ar_n = np.empty_like(ar_c)
+                ar_n[:, :2] = frames.heading_to_ned_batch(ar_c[:, :2], yaw)
+                ar_n[:, 2] = ar_c[:, 2]
+                x = ar_n + v_f if p.lag_matching else ar_n
+                solved = np.ones(len(x), bool)
+            y = _dynamic_filter(x, p.schedule.alpha(speed, p.dt_s), solved, bounds)
             if p.lag_matching:
                 w, a_rel = y, y - v_f
             else:
+                vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            ext = model.range.outside(force_c)
-            flags[idx[ext]] |= int(EstimateFlag.EXTRAPOLATED)
-            good = (flags[idx] & int(_INVALIDATING)) == 0
+            ext = model.outside(force_c, load)
+            flags[idx[ext]] |= _EXTRAP
+            good = (flags[idx] & _BAD) == 0
             gi = idx[good]
             wind[gi], air[gi] = w[good], a_rel[good]
             sig_h[gi] = self._sigma_h(speed[good])  # type: ignore[misc]
-            sig_v[gi] = model.sigma_v(np.abs(ar_n[good, 2]))
-        valid = (flags & int(_INVALIDATING)) == 0
-        return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid)
+            sig_v[gi] = model.sigma_v(np.abs(ar_c[good, 2]))
+        valid = (flags & _BAD) == 0
+        return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
+                             out_load)
+
+
+def _dynamic_filter(x: np.ndarray, alpha: np.ndarray, solved: np.ndarray, bounds: np.ndarray
+                    ) -> np.ndarray:
+    """The dynamic filter per segment, as ``step`` runs it: it starts at a segment's first
+    solved tick and holds its state through unsolved ones (NaN before the first)."""
+    y = np.full_like(x, np.nan)
+    for s0, s1 in itertools.pairwise(bounds):
+        ok = solved[s0:s1]
+        if not ok.any():
+            continue
+        f = s0 + int(np.argmax(ok))
+        xs, al = x[f:s1].copy(), alpha[f:s1].copy()
+        bad = ~solved[f:s1]
+        xs[bad], al[bad] = 0.0, 0.0  # α = 0: y stays exactly as it was
+        y[f:s1] = scheduled_filter_batch(xs, al)
+    return y

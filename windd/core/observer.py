@@ -113,6 +113,31 @@ class ForceObserver:
         return self.f_hat
 
 
+class ChannelFilter:
+    """The observer's first-order low-pass on any number of channels, one α each:
+    y ← y + α (x − y), starting at the first input after a reset (streaming form of
+    :func:`first_order_batch`)."""
+
+    __slots__ = ("alpha", "y")
+
+    def __init__(self, alpha: tuple[float, ...]):
+        self.alpha = tuple(float(a) for a in alpha)
+        self.y: list[float] | None = None
+
+    def reset(self) -> None:
+        """Forget the state; the next step starts from its input."""
+        self.y = None
+
+    def step(self, x: tuple[float, ...] | list[float]) -> list[float]:
+        """Absorb one input (as many values as channels); returns the new state."""
+        y = self.y
+        if y is None:
+            self.y = [float(v) for v in x]
+        else:
+            self.y = [yi + a * (xi - yi) for yi, a, xi in zip(y, self.alpha, x, strict=True)]
+        return self.y
+
+
 def first_order_batch(x: np.ndarray, alpha: tuple[float, ...]) -> np.ndarray:
     """y(k) = y(k−1) + α (x(k) − y(k−1)), y(0) = x(0), per column of ``x`` (N, C)."""
     # Imported here, not at the top: scipy.signal (with scipy.stats) costs the daemon, which

@@ -1,0 +1,124 @@
+"""The body-frame map: its inputs, its calibration targets and its lag-matched wind triangle.
+
+Drag is a body-frame phenomenon: rotor drag (H-force, induced drag) depends on the airflow
+in the rotor plane, body drag on the flow's direction to the airframe. A map from the
+horizontal force in the heading frame C to the horizontal airflow in C holds only at the
+tilt it was calibrated at: at 12 m/s a multirotor leans ~15° into the wind, and a vertical
+velocity of ±1.5 m/s (a vertical figure eight) changes the in-plane airflow by ±0.4 m/s
+at the same horizontal airflow. The body-frame map reads the force in the body's x-y plane
+(m a_x, m a_y — the thrust model never enters it) and gives the airflow in that plane;
+the vertical model stays in NED (f_z → A_r,z, as the paper).
+
+The observer low-passes every channel with its axis's α = δt k / m (first order, the
+observer of :mod:`windd.core.observer`), so the map sees F(f_b) and calibrates against
+F(Rᵀ A_r). Lag matching in this frame: with r_x, r_y the first two rows of Rᵀ,
+
+    F(r_x · A_r) = F(r_x) · w − F(r_x · v)   for a constant wind w,
+
+so the wind follows exactly — whatever the vehicle's rotation — from the 3 × 3 system
+
+    [F r_x; F r_y; e₃] w = (a_x + F(r_x · v), a_y + F(r_y · v), a_z + F v_z)
+
+with (a_x, a_y) the map's body-plane airflow and a_z the vertical model's NED airflow. Its
+determinant is ≈ cos(tilt); beyond :data:`MAX_TILT_DEG` the tick is not estimated.
+
+Raw channels per tick (``CHANNELS``, 15 columns): f_bx, f_by (N); f_nz, the NED vertical
+external force (R (m a_b + u_f e₃))_z (N); r_x (3), r_y (3); v_bx, v_by = (Rᵀ v)_x,y (m/s);
+v_z (m/s, NED); n = −a_z / g₀, the load factor (1 in level hover); v_n, v_e (m/s, NED: the
+filtered velocity that turns the wind back into the relative airflow).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from windd.core.observer import G0
+
+CHANNELS = ("f_bx", "f_by", "f_nz", "rxx", "rxy", "rxz", "ryx", "ryy", "ryz", "v_bx", "v_by",
+            "v_z", "load", "v_n", "v_e")
+_AXIS = (0, 1, 2, 0, 0, 0, 1, 1, 1, 0, 1, 2, 2, 0, 1)
+"""Observer axis (x, y, z gain) of each channel."""
+MAX_TILT_DEG = 60.0
+"""Largest tilt (deg) at which the body-frame triangle is solved (its determinant ≈ cos)."""
+_DET_MIN = math.cos(math.radians(MAX_TILT_DEG))
+
+
+def channel_alphas(alpha: tuple[float, float, float]) -> tuple[float, ...]:
+    """Per-channel α from the observer's per-axis α (x, y, z)."""
+    return tuple(alpha[k] for k in _AXIS)
+
+
+def raw_channels1(dcm: tuple, accel_b: tuple, thrust_n: float, vel_n: tuple, mass_kg: float
+                  ) -> tuple[float, ...]:
+    """The 15 raw channels (module doc) of one tick; ``dcm`` rows of R (B→I)."""
+    bx, by, bz = mass_kg * accel_b[0], mass_kg * accel_b[1], mass_kg * accel_b[2] + thrust_n
+    r0, r1, r2 = dcm
+    vn, ve, vd = vel_n
+    return (bx, by, r2[0] * bx + r2[1] * by + r2[2] * bz,
+            r0[0], r1[0], r2[0], r0[1], r1[1], r2[1],
+            r0[0] * vn + r1[0] * ve + r2[0] * vd, r0[1] * vn + r1[1] * ve + r2[1] * vd,
+            vd, -accel_b[2] / G0, vn, ve)
+
+
+def raw_channels(dcm: np.ndarray, accel_b: np.ndarray, thrust_n: np.ndarray,
+                 vel_n: np.ndarray, mass_kg: float) -> np.ndarray:
+    """Vectorised :func:`raw_channels1`: (N, 3, 3), (N, 3), (N,), (N, 3) → (N, 15)."""
+    body = mass_kg * np.asarray(accel_b, float)
+    body[:, 2] += thrust_n
+    out = np.empty((len(dcm), len(CHANNELS)))
+    out[:, 0:2] = body[:, :2]
+    out[:, 2] = np.einsum("nj,nj->n", dcm[:, 2, :], body)
+    out[:, 3:6] = dcm[:, :, 0]
+    out[:, 6:9] = dcm[:, :, 1]
+    v = np.asarray(vel_n, float)
+    out[:, 9] = np.einsum("nj,nj->n", dcm[:, :, 0], v)
+    out[:, 10] = np.einsum("nj,nj->n", dcm[:, :, 1], v)
+    out[:, 11] = v[:, 2]
+    out[:, 12] = -np.asarray(accel_b, float)[:, 2] / G0
+    out[:, 13:15] = v[:, :2]
+    return out
+
+
+def airflow_channels(dcm: np.ndarray, ar_n: np.ndarray) -> np.ndarray:
+    """Raw calibration targets (N, 3): (r_x · A_r, r_y · A_r, A_r,z) for true relative air
+    velocities ``ar_n`` (N, 3) NED m/s; low-passed like the x, y, z channels they match."""
+    ar = np.asarray(ar_n, float)
+    return np.column_stack([np.einsum("nj,nj->n", dcm[:, :, 0], ar),
+                            np.einsum("nj,nj->n", dcm[:, :, 1], ar), ar[:, 2]])
+
+
+def solve_wind1(ch: tuple[float, ...] | list[float], a_x: float, a_y: float, a_z: float,
+                lag_matched: bool = True) -> tuple[float, float, float] | None:
+    """The wind (NED, m/s) from filtered channels ``ch`` and the maps' airflow; with
+    ``lag_matched`` False the relative air velocity A_r (NED) instead, from the unfiltered
+    rows of the same tick (``ch`` then raw). None beyond :data:`MAX_TILT_DEG`."""
+    p0, p1, p2, q0, q1, q2 = ch[3], ch[4], ch[5], ch[6], ch[7], ch[8]
+    det = p0 * q1 - p1 * q0
+    if not abs(det) >= _DET_MIN:
+        return None
+    if lag_matched:
+        bx, by, bz = a_x + ch[9], a_y + ch[10], a_z + ch[11]
+    else:
+        bx, by, bz = a_x, a_y, a_z
+    bx -= p2 * bz
+    by -= q2 * bz
+    return ((q1 * bx - p1 * by) / det, (p0 * by - q0 * bx) / det, bz)
+
+
+def solve_wind(ch: np.ndarray, a: np.ndarray, lag_matched: bool = True
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised :func:`solve_wind1`: channels (N, 15), airflow (N, 3) → (N, 3) and (N,)
+    bool (solved: within :data:`MAX_TILT_DEG`; NaN rows elsewhere)."""
+    p, q = ch[:, 3:6], ch[:, 6:9]
+    det = p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]
+    ok = np.abs(det) >= _DET_MIN
+    b = np.asarray(a, float) + (ch[:, 9:12] if lag_matched else 0.0)
+    bx = b[:, 0] - p[:, 2] * b[:, 2]
+    by = b[:, 1] - q[:, 2] * b[:, 2]
+    with np.errstate(all="ignore"):
+        out = np.column_stack([(q[:, 1] * bx - p[:, 1] * by) / det,
+                               (p[:, 0] * by - q[:, 0] * bx) / det, b[:, 2]])
+    out[~ok] = np.nan
+    return out, ok

@@ -1,0 +1,118 @@
+"""What the estimator takes and gives: its parameters, one estimate, a batch of them, flags."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntFlag
+
+import numpy as np
+
+from windd.core import frames
+from windd.core.dynamic_filter import FilterSchedule
+from windd.core.thrust import ThrustModel
+
+FRAMES = ("body", "heading")
+"""Map frames: ``body`` (force and airflow in the body's x-y plane, :mod:`windd.core.body_frame`)
+or ``heading`` (the paper's heading frame C)."""
+
+
+class ModelMismatchError(ValueError):
+    """The model was calibrated with other estimator settings than the ones given."""
+
+
+class EstimateFlag(IntFlag):
+    """State of one estimate; ``valid`` ⇔ none of the invalidating bits (:data:`INVALIDATING`)."""
+
+    OK = 0
+    NO_MODEL = 1
+    INPUT_INVALID = 2
+    WARMING_UP = 4
+    EXTRAPOLATED = 8
+    """Force or load outside the calibrated range: still reported, σ grown, flag set."""
+    RESET = 16
+    """This tick started the estimator afresh."""
+    TILT_LIMIT = 32
+    """Tilt beyond the body-frame triangle's limit (body_frame.MAX_TILT_DEG): not estimated."""
+
+
+INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
+                | EstimateFlag.TILT_LIMIT)
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    """Everything the estimator needs besides the model. Units in the names."""
+
+    mass_kg: float
+    gains_kg_s: tuple[float, float, float]
+    thrust: ThrustModel
+    dt_s: float = 0.02
+    schedule: FilterSchedule = field(default_factory=FilterSchedule)
+    lag_matching: bool = True
+    form: str | None = None
+    """Horizontal form override ("vector" | "scalar" | "hybrid"); None = the model's own."""
+    max_gap_s: float = 0.5
+    warmup_s: float = 2.0
+    horizontal_input: str = "full"
+    """Heading frame only. "full": R (m a_imu + u_f e3), the paper's; "thrust-free": the
+    horizontal force without the body-z component the thrust model enters (see
+    observer.measured_force_batch). The body frame is thrust-free by construction."""
+    frame: str | None = None
+    """Map frame ("body" | "heading", :data:`FRAMES`); None = the model's own (without a
+    model: heading, the paper's)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """One tick's result. NED, m/s, "towards"; NaN wherever not ``valid``.
+
+    ``wind_n``: A_w; ``air_rel_n``: filtered A_r = A_w − v; ``force_c``: the maps' inputs —
+    the observer's horizontal force in the map frame (x, y) and its NED vertical force (z),
+    N, known whenever the inputs were usable; ``load``: the filtered load factor −a_z/g₀;
+    ``sigma_h``: 1-σ per horizontal axis, ``sigma_v``: vertical 1-σ (m/s).
+    """
+
+    time_us: int
+    wind_n: tuple[float, float, float]
+    air_rel_n: tuple[float, float, float]
+    force_c: tuple[float, float, float]
+    sigma_h: float
+    sigma_v: float
+    flags: EstimateFlag
+    load: float = math.nan
+
+    @property
+    def valid(self) -> bool:
+        """True when the wind is a current estimate."""
+        return not (int(self.flags) & int(INVALIDATING))
+
+    @property
+    def speed_h(self) -> float:
+        """Horizontal wind speed (m/s)."""
+        return math.hypot(self.wind_n[0], self.wind_n[1])
+
+    @property
+    def dir_from_deg(self) -> float:
+        """Direction the wind comes from (deg clockwise from north), for display."""
+        return frames.direction_from_deg(self.wind_n[0], self.wind_n[1])
+
+
+@dataclass(frozen=True)
+class EstimateBatch:
+    """Columnar estimates: ``time_us`` (N,), ``wind_n``/``air_rel_n``/``force_c`` (N, 3),
+    ``sigma_h``/``sigma_v`` (N,), ``flags`` (N,) EstimateFlag bits, ``valid`` (N,) bool,
+    ``load`` (N,)."""
+
+    time_us: np.ndarray
+    wind_n: np.ndarray
+    air_rel_n: np.ndarray
+    force_c: np.ndarray
+    sigma_h: np.ndarray
+    sigma_v: np.ndarray
+    flags: np.ndarray
+    valid: np.ndarray
+    load: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.time_us)
