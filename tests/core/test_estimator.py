@@ -9,8 +9,9 @@ import pytest
 from windd import synthetic
 from windd.core.estimator import EstimateFlag, ModelMismatchError, WindEstimator
 from windd.core.frames import angle_diff_deg
+from windd.core.model_fit import fit_wind_model
 from windd.core.telemetry import SampleBatch, SampleFlag
-from windd.core.wind_model import WindModel, fit_wind_model
+from windd.core.wind_model import WindModel
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from windd import synthetic
+from windd.core.model_fit import fit_wind_model
 from windd.core.vertical import choose_vertical, fit_vertical
-from windd.core.wind_model import CalibrationTable, fit_wind_model, model_from_arrays
+from windd.core.wind_model import CalibrationTable, model_from_arrays
 
 
 def test_vector_form_learns_an_anisotropic_airframe_better() -> None:
@@ -132,8 +133,8 @@ def test_hybrid_single_point_equals_batch_and_version_1_models_still_load() -> N
     v1 = model_from_arrays(arrays, old)  # fitted again from the stored training points
     assert v1.direction == m.direction
     assert np.abs(v1.predict(f, "hybrid") - batch).max() < 1e-12
-    with pytest.raises(ValueError, match="schema version 3"):
-        model_from_arrays(arrays, {**meta, "schema_version": 3})
+    with pytest.raises(ValueError, match="schema version 4"):
+        model_from_arrays(arrays, {**meta, "schema_version": 4})
 
 
 def test_levels_cv_leaves_whole_levels_out_and_is_kept_through_a_trim() -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from windd import synthetic
-from windd.core.wind_model import fit_wind_model
+from windd.core.model_fit import fit_wind_model
 from windd.model_file import ModelFileError, load_model, save_model
 
 
@@ -112,5 +112,9 @@ def test_coefficients_that_do_not_fit_are_refused(tmp_path: Path, model) -> None
     arrays["tps_vector_coeffs"] = arrays["tps_vector_coeffs"][:-5]
     q = tmp_path / "bad.npz"
     np.savez(q, **arrays)
-    with pytest.raises(ModelFileError, match=f"{q}: TPS coefficients of shape"):
+    with pytest.raises(ModelFileError, match=f"{q}: the stored vector TPS does not fit"):
+        load_model(q)
+    arrays["tps_vector_coeffs"] = np.load(p)["tps_vector_coeffs"] * (1 + 1e-4)
+    np.savez(q, **arrays)
+    with pytest.raises(ModelFileError, match="differs from its rebuild by"):
         load_model(q)

@@ -208,13 +208,15 @@ def _solve(x: np.ndarray, r: np.ndarray, w: np.ndarray, ridge: float) -> np.ndar
 def fit_direction(f_xy: np.ndarray, ar_xy: np.ndarray, speed_hat: np.ndarray,
                   folds: int = 5, seed: int = 0, groups: np.ndarray | None = None,
                   orders: tuple[int, ...] = HARMONIC_ORDERS,
-                  ridges: tuple[float, ...] = RIDGES) -> tuple[DirectionModel, dict]:
+                  ridges: tuple[float, ...] = RIDGES,
+                  tests: list[np.ndarray] | None = None) -> tuple[DirectionModel, dict]:
     """Fit f₀, V_c and δ on training forces (N, 2) N in C, true A_r (N, 2) m/s in C and
     the speed the estimator will see at those forces ``speed_hat`` (N,) m/s. ``groups``
     (N,) labels the calibration's conditions (e.g. speed levels): with three or more, the CV
     leaves out one group at a time, so a pattern seen in one condition only (a drift of
     the force offset during one speed level) does not pass for an airframe property;
-    otherwise ``folds``-fold. Returns the model and ``{"cv_scores": [[K, ridge, weighted
+    otherwise ``folds``-fold; ``tests`` (test index sets) overrides both. Returns the model
+    and ``{"cv_scores": [[K, ridge, weighted
     RMS rad], …], "order", "ridge", "cv_direction": (N,) held-out direction (rad, in C) of
     A_r at each training point}``."""
     from windd.core.tps import cv_folds
@@ -229,7 +231,7 @@ def fit_direction(f_xy: np.ndarray, ar_xy: np.ndarray, speed_hat: np.ndarray,
     sh = np.asarray(speed_hat, float)
     k_max = max_resolved_order(np.arctan2(ar_xy[:, 1], ar_xy[:, 0]), v)
     orders = tuple(k for k in orders if k <= k_max) or (0,)
-    tests = cv_folds(len(v), folds, seed, groups)
+    tests = tests if tests is not None else cv_folds(len(v), folds, seed, groups)
     idx = np.arange(len(v))
     scores: dict[tuple[int, float], float] = {}
     for order in orders:

@@ -1,55 +1,65 @@
-"""Stage II: the force-to-wind map — fit, predict, and flatten to arrays for a model file.
+"""Stage II: the force-to-wind map — predict, and flatten to arrays for a model file.
 
-Inputs are observer forces in the heading frame C (N); outputs the relative air velocity
-A_r in C (m/s). Horizontal: a TPS in the paper's scalar form (|A_r^C| from (m, n), direction
-= force direction) and in the vector form ((m, n) → (A_r,x^C, A_r,y^C), which also learns
-the direction bias of an anisotropic airframe and the observer's force bias) and the
-``hybrid`` form (speed = |vector TPS|, direction = the force's after removing the
-zero-airspeed offset and a learned body-frame angular correction, :mod:`windd.core.direction`);
-``form`` says which the estimator uses. Vertical: :mod:`windd.core.vertical`. σ and the calibrated
-range: :mod:`windd.core.uncertainty`. σ_h is per horizontal axis (E|e_h|² = 2 σ_h²).
+Inputs are the observer force in the map frame (x, y: the body's x-y plane or the heading
+frame C, :data:`~windd.core.estimates.FRAMES`; z: NED vertical), N, and the filtered load
+factor n = −a_z/g₀; outputs the relative air velocity A_r in the map frame (x, y) and NED
+(z), m/s. Horizontal: a TPS in the paper's scalar form (|A_r| from (m, n), direction = force
+direction), the vector form ((m, n) → (A_r,x, A_r,y), which also learns the direction bias
+of an anisotropic airframe and the observer's force bias) and the ``hybrid`` form (speed =
+|vector TPS|, direction = the force's after removing the zero-airspeed offset and a learned
+angular correction, :mod:`windd.core.direction`); ``form`` says which the estimator uses.
+
+Load: rotor drag grows with thrust, so in manoeuvres (a vertical figure eight changes the
+thrust by ±30 %) the same airflow gives another force. Where a calibration spans the load
+factor, the TPS gets a third input ``load_scale`` × (n − 1) (N), n held within the
+calibrated ``load_range`` (never extrapolated; outside it the estimate is flagged).
+Vertical: :mod:`windd.core.vertical`. σ and the calibrated range:
+:mod:`windd.core.uncertainty`. σ_h is per horizontal axis (E|e_h|² = 2 σ_h²). Fitting:
+:mod:`windd.core.model_fit`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from windd.core.direction import DirectionModel, drag_terms, fit_direction
-from windd.core.tps import (
-    DEFAULT_LAMBDAS,
-    MIN_CV_GROUPS,
-    TpsMap,
-    choose_smoothing,
-    tps_cv_predictions,
-)
-from windd.core.uncertainty import CalibratedRange, SigmaTable, calibrated_range, sigma_table
-from windd.core.vertical import VerticalModel, choose_vertical, fit_vertical, vertical_cv_error
+from windd.core.direction import DirectionModel
+from windd.core.tps import TpsMap
+from windd.core.uncertainty import CalibratedRange, SigmaTable
+from windd.core.vertical import VerticalModel
 
-SCHEMA_VERSION = 2
-"""2: adds the hybrid form (``direction`` and ``sigma_h_hybrid`` in the metadata); version 1
-files are still read (their direction model is fitted from the stored training points)."""
-READABLE_SCHEMA_VERSIONS = (1, 2)
+SCHEMA_VERSION = 3
+"""3: the map frame (``frame``), the load input, per-point weights and the solved TPS
+(centres, values, weights, coefficients) stored as such; 2: the hybrid form; versions 1 and
+2 are still read (heading frame, no load; version 1 fits its direction model on load)."""
+READABLE_SCHEMA_VERSIONS = (1, 2, 3)
 FORMS = ("vector", "scalar", "hybrid")
-CV_MODES = ("random", "levels")
-"""How :func:`fit_wind_model` cross-validates the horizontal TPS's λ."""
+CV_MODES = ("random", "levels", "blocks")
+"""How :func:`~windd.core.model_fit.fit_wind_model` cross-validates."""
+TPS_CHECK_M_S = 1e-6
+"""A stored TPS must agree with its rebuild from the stored centres to this (m/s)."""
 
 
 @dataclass(frozen=True)
 class CalibrationTable:
-    """Training points: ``f_c`` (N, 3) observer force in C (N), ``ar_c`` (N, 3) true A_r in C
-    (m/s); optional ``noise_h``/``noise_v`` (N,) SD (m/s, per axis) of the streaming estimate
-    around each point's mean, and ``group`` (N,) labels (e.g. speed level) for reports."""
+    """Training points: ``f_c`` (N, 3) the maps' force inputs (N), ``ar_c`` (N, 3) their
+    true lag-matched A_r (m/s), both in the map frame (x, y) and NED (z); optional:
+    ``noise_h``/``noise_v`` (N,) SD (m/s, per axis) of the streaming estimate around each
+    point, ``group`` (N,) labels (speed level) for reports and levels-CV, ``load`` (N,)
+    filtered load factor, ``weight`` (N,) seconds of flight each point stands for, ``block``
+    (N,) contiguous-block labels for blocks-CV."""
 
     f_c: np.ndarray
     ar_c: np.ndarray
     noise_h: np.ndarray | None = None
     noise_v: np.ndarray | None = None
     group: np.ndarray | None = None
+    load: np.ndarray | None = None
+    weight: np.ndarray | None = None
+    block: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         f, a = np.asarray(self.f_c, float), np.asarray(self.ar_c, float)
@@ -59,6 +69,20 @@ class CalibrationTable:
             raise ValueError(f"need at least 10 calibration points, got {len(f)}")
         if not (np.isfinite(f).all() and np.isfinite(a).all()):
             raise ValueError("calibration points contain NaN or Inf")
+        for name in ("noise_h", "noise_v", "group", "load", "weight", "block"):
+            x = getattr(self, name)
+            if x is not None and np.shape(x) != (len(f),):
+                raise ValueError(f"{name} must have one value per point ({len(f)}), "
+                                 f"got shape {np.shape(x)}")
+        if self.load is not None and not np.isfinite(self.load).all():
+            raise ValueError("calibration load factors contain NaN or Inf")
+        if self.weight is not None and not (np.isfinite(self.weight).all()
+                                            and (np.asarray(self.weight) > 0).all()):
+            raise ValueError("calibration weights must be positive numbers")
+
+    def loads(self) -> np.ndarray:
+        """(N,) load factors (1 where the table has none)."""
+        return np.ones(len(self.f_c)) if self.load is None else np.asarray(self.load, float)
 
 
 @dataclass(frozen=True)
@@ -81,6 +105,12 @@ class WindModel:
     direction: DirectionModel | None = None
     """Direction of the hybrid form (None: the hybrid form is not available)."""
     sigma_h_hybrid: SigmaTable | None = None
+    frame: str = "heading"
+    """Map frame the model was calibrated in (estimates.FRAMES)."""
+    load_scale: float = 0.0
+    """N per unit load factor of the TPS's third input; 0 = the map ignores the load."""
+    load_range: tuple[float, float] = (1.0, 1.0)
+    """Calibrated load factors; the TPS holds the load at these edges."""
 
     def sigma_h_table(self, form: str | None = None) -> SigmaTable:
         """The σ_h table of ``form`` (default the model's)."""
@@ -89,46 +119,72 @@ class WindModel:
             return self.sigma_h_hybrid
         return self.sigma_h_scalar if form == "scalar" else self.sigma_h_vector
 
-    def predict1(self, fx: float, fy: float, fz: float, form: str | None = None
-                 ) -> tuple[float, float, float]:
-        """A_r in C (m/s) for one heading-frame force (N)."""
+    def tps_inputs(self, f_xy: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
+        """The TPS's input coordinates (M, d) for horizontal forces (M, 2) N and load
+        factors (M,) (None: 1)."""
+        return tps_inputs(f_xy, load, self.warp_f0, self.load_scale, self.load_range)
+
+    def predict1(self, fx: float, fy: float, fz: float, form: str | None = None,
+                 load: float = 1.0) -> tuple[float, float, float]:
+        """A_r (m/s; map frame x, y and NED z) for one force (N) and load factor."""
         fh = math.hypot(fx, fy)
         wx, wy = fx, fy
         if self.warp_f0 > 0.0:
             k = math.sqrt(self.warp_f0 / (fh + self.warp_f0))
             wx, wy = fx * k, fy * k
+        if self.load_scale > 0.0:
+            lo, hi = self.load_range
+            x: tuple[float, ...] = (wx, wy, self.load_scale * (min(max(load, lo), hi) - 1.0))
+        else:
+            x = (wx, wy)
         form = form or self.form
         if form == "vector":
-            ax, ay = self.vector.eval1(wx, wy)
+            ax, ay = self.vector.eval1(*x)
         elif form == "hybrid":
-            ax, ay = self.vector.eval1(wx, wy)
+            ax, ay = self.vector.eval1(*x)
             speed = math.hypot(ax, ay)
             th = self._direction().direction1(fx, fy, speed)
             ax, ay = speed * math.cos(th), speed * math.sin(th)
         else:
-            speed = max(self.scalar.eval1(wx, wy)[0], 0.0)
+            speed = max(self.scalar.eval1(*x)[0], 0.0)
             th = math.atan2(fy, fx)
             ax, ay = speed * math.cos(th), speed * math.sin(th)
         return ax, ay, self.vertical.eval1(fz, fh)
 
-    def predict(self, f_c: np.ndarray, form: str | None = None) -> np.ndarray:
-        """A_r in C (N, 3) for heading-frame forces (N, 3)."""
+    def predict(self, f_c: np.ndarray, form: str | None = None,
+                load: np.ndarray | None = None) -> np.ndarray:
+        """A_r (N, 3) for forces (N, 3) and load factors (N,) (None: 1)."""
         f_c = np.asarray(f_c, float)
         out = np.empty_like(f_c)
-        w = warp_force(f_c[:, :2], self.warp_f0)
+        x = self.tps_inputs(f_c[:, :2], load)
         form = form or self.form
         if form == "vector":
-            out[:, :2] = self.vector(w)
+            out[:, :2] = self.vector(x)
         elif form == "hybrid":
-            a = self.vector(w)
+            a = self.vector(x)
             speed = np.hypot(a[:, 0], a[:, 1])
             th = self._direction().direction(f_c[:, :2], speed)
             out[:, 0], out[:, 1] = speed * np.cos(th), speed * np.sin(th)
         else:
-            speed = np.maximum(self.scalar(w)[:, 0], 0.0)
+            speed = np.maximum(self.scalar(x)[:, 0], 0.0)
             th = np.arctan2(f_c[:, 1], f_c[:, 0])
             out[:, 0], out[:, 1] = speed * np.cos(th), speed * np.sin(th)
         out[:, 2] = self.vertical(f_c[:, 2], np.hypot(f_c[:, 0], f_c[:, 1]))
+        return out
+
+    def outside1(self, fx: float, fy: float, fz: float, load: float = 1.0) -> bool:
+        """True when a force (and, for a map that reads it, the load) is outside the
+        calibrated range."""
+        if self.range.outside1(fx, fy, fz):
+            return True
+        return self.load_scale > 0.0 and not (self.load_range[0] <= load <= self.load_range[1])
+
+    def outside(self, f_c: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
+        """Extrapolation flags (N,) for forces (N, 3) and load factors (N,)."""
+        out = self.range.outside(f_c)
+        if self.load_scale > 0.0 and load is not None:
+            n = np.asarray(load, float)
+            out = out | (n < self.load_range[0]) | (n > self.load_range[1])
         return out
 
     def _direction(self) -> DirectionModel:
@@ -142,25 +198,31 @@ class WindModel:
         """Arrays and JSON-able metadata from which :func:`model_from_arrays` rebuilds it."""
         t = self.table
         arrays = {"f_c": t.f_c, "ar_c": t.ar_c}
-        for name in ("noise_h", "noise_v", "group"):
+        for name in ("noise_h", "noise_v", "group", "load", "weight", "block"):
             if getattr(t, name) is not None:
                 arrays[name] = np.asarray(getattr(t, name), float)
         for name, tps in (("scalar", self.scalar), ("vector", self.vector)):
-            c = tps.coefficients()
-            if c is not None:  # the fitted sums: a loader needs no refit (windd.core.tps)
-                arrays[f"tps_{name}_coeffs"] = c[0]
-                arrays[f"tps_{name}_shift_scale"] = np.vstack([c[1], c[2]])
+            c, shift, scale = tps.coefficients()
+            arrays[f"tps_{name}_centres"] = tps.centers
+            arrays[f"tps_{name}_values"] = tps.values
+            arrays[f"tps_{name}_weights"] = tps.weights
+            arrays[f"tps_{name}_coeffs"] = c
+            arrays[f"tps_{name}_shift_scale"] = np.vstack([shift, scale])
         meta = dict(self.meta)
         meta.update(
             schema_version=SCHEMA_VERSION,
             vehicle=self.vehicle,
             form=self.form,
+            frame=self.frame,
+            load_scale=self.load_scale,
+            load_range=list(self.load_range),
             lambda_scalar=self.scalar.smoothing,
             lambda_vector=self.vector.smoothing,
             vertical_fz_coeffs=list(self.vertical.fz_coeffs),
             vertical_fh_coeffs=list(self.vertical.fh_coeffs),
-            vertical_fh_max=(self.vertical.fh_max if math.isfinite(self.vertical.fh_max)
-                             else None),
+            vertical_fh_max=_finite_or_none(self.vertical.fh_max),
+            vertical_fz_range=[_finite_or_none(self.vertical.fz_lo),
+                               _finite_or_none(self.vertical.fz_hi)],
             sigma_h_scalar=[list(self.sigma_h_scalar.speeds), list(self.sigma_h_scalar.sigmas)],
             sigma_h_vector=[list(self.sigma_h_vector.speeds), list(self.sigma_h_vector.sigmas)],
             sigma_v=[list(self.sigma_v.speeds), list(self.sigma_v.sigmas)],
@@ -177,7 +239,9 @@ class WindModel:
 
 
 def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> WindModel:
-    """Rebuild a :class:`WindModel` exactly (the TPS is refitted from its training data and λ).
+    """Rebuild a :class:`WindModel`: each TPS is solved again from its stored centres,
+    values, weights and λ and checked against the stored coefficients
+    (:data:`TPS_CHECK_M_S`).
 
     Raises ``ValueError`` naming what is missing or inconsistent.
     """
@@ -190,28 +254,35 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
         table = CalibrationTable(
             f_c=np.asarray(arrays["f_c"], float),
             ar_c=np.asarray(arrays["ar_c"], float),
-            noise_h=arrays.get("noise_h"),
-            noise_v=arrays.get("noise_v"),
-            group=arrays.get("group"),
+            **{k: arrays.get(k) for k in ("noise_h", "noise_v", "group", "load", "weight",
+                                          "block")},
         )
         ar = table.ar_c
-        speed = np.hypot(ar[:, 0], ar[:, 1])
         f0 = float(meta.get("warp_f0", 0.0))
-        mn = warp_force(table.f_c[:, :2], f0)
-        vector = _tps(arrays, "vector", mn, ar[:, :2], float(meta["lambda_vector"]))
+        frame = str(meta.get("frame", "heading"))
+        load_scale = float(meta.get("load_scale", 0.0))
+        lr = meta.get("load_range", [1.0, 1.0])
+        load_range = (float(lr[0]), float(lr[1]))
+        x = tps_inputs(table.f_c[:, :2], table.load, f0, load_scale, load_range)
+        speed = np.hypot(ar[:, 0], ar[:, 1])
+        vector = _tps(arrays, "vector", x, ar[:, :2], float(meta["lambda_vector"]))
         if "direction" in meta:
             direction = DirectionModel.from_meta(meta["direction"])
         else:  # version 1: fit it from the stored training points (deterministic)
-            direction = _fit_direction(table, vector, mn)[0]
+            from windd.core.model_fit import fit_direction_model
+
+            direction = fit_direction_model(table, vector, x)[0]
         sig_hy = meta.get("sigma_h_hybrid", meta["sigma_h_vector"])
+        fz_rng = meta.get("vertical_fz_range", [None, None])
         return WindModel(
             vehicle=str(meta["vehicle"]),
             form=_form(meta["form"]),
-            scalar=_tps(arrays, "scalar", mn, speed, float(meta["lambda_scalar"])),
+            scalar=_tps(arrays, "scalar", x, speed, float(meta["lambda_scalar"])),
             vector=vector,
             vertical=VerticalModel(tuple(float(x) for x in meta["vertical_fz_coeffs"]),
                                    tuple(float(x) for x in meta["vertical_fh_coeffs"]),
-                                   _fh_max(meta.get("vertical_fh_max"))),
+                                   _bound(meta.get("vertical_fh_max"), math.inf),
+                                   _bound(fz_rng[0], -math.inf), _bound(fz_rng[1], math.inf)),
             sigma_h_scalar=SigmaTable(*map(_floats, meta["sigma_h_scalar"])),
             sigma_h_vector=SigmaTable(*map(_floats, meta["sigma_h_vector"])),
             sigma_v=SigmaTable(*map(_floats, meta["sigma_v"])),
@@ -221,19 +292,49 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
             warp_f0=f0,
             direction=direction,
             sigma_h_hybrid=SigmaTable(*map(_floats, sig_hy)),
+            frame=_frame(frame),
+            load_scale=load_scale,
+            load_range=load_range,
         )
     except KeyError as exc:
         raise ValueError(f"model is missing {exc.args[0]!r}") from None
 
 
-def _tps(arrays: dict[str, np.ndarray], name: str, mn: np.ndarray, values: np.ndarray,
+def _tps(arrays: dict[str, np.ndarray], name: str, x: np.ndarray, values: np.ndarray,
          lam: float) -> TpsMap:
-    """The stored fitted map when the file has its coefficients, else a refit (same numbers:
-    the fit is deterministic)."""
+    """The map solved again from the stored centres (older files: the training points) and
+    checked against the stored coefficients where the file has them."""
+    centres = arrays.get(f"tps_{name}_centres")
+    if centres is not None:
+        tps = TpsMap(centres, arrays[f"tps_{name}_values"], lam,
+                     arrays.get(f"tps_{name}_weights"))
+    else:
+        tps = TpsMap(x, values, lam)
     coeffs, ss = arrays.get(f"tps_{name}_coeffs"), arrays.get(f"tps_{name}_shift_scale")
-    if coeffs is not None and ss is not None and np.shape(ss) == (2, 2):
-        return TpsMap.from_coefficients(mn, values, lam, coeffs, ss[0], ss[1])
-    return TpsMap(mn, values, lam)
+    if coeffs is not None and ss is not None:
+        try:
+            stored = TpsMap.from_coefficients(tps.centers, tps.values, lam, coeffs, ss[0],
+                                              ss[1], tps.weights)
+        except (ValueError, IndexError):
+            raise ValueError(f"the stored {name} TPS does not fit its centres") from None
+        gap = float(np.abs(stored(tps.centers) - tps(tps.centers)).max(initial=0.0))
+        if not gap <= TPS_CHECK_M_S:
+            raise ValueError(f"the stored {name} TPS differs from its rebuild by {gap:.3g} "
+                             f"m/s (more than {TPS_CHECK_M_S:g}): the file was altered or "
+                             f"written by an incompatible windd")
+    return tps
+
+
+def tps_inputs(f_xy: np.ndarray, load: np.ndarray | None, f0: float, load_scale: float,
+               load_range: tuple[float, float]) -> np.ndarray:
+    """The TPS's input coordinates (M, d): the warped horizontal force (M, 2) N
+    (:func:`warp_force`) and, when ``load_scale`` > 0, ``load_scale`` × (n − 1) with the
+    load factor n (M,) (None: 1) held within ``load_range``."""
+    w = warp_force(f_xy, f0)
+    if load_scale <= 0.0:
+        return w
+    n = np.ones(len(w)) if load is None else np.asarray(load, float)
+    return np.column_stack([w, load_scale * (np.clip(n, *load_range) - 1.0)])
 
 
 def warp_force(f_xy: np.ndarray, f0: float) -> np.ndarray:
@@ -255,13 +356,19 @@ def drag_crossover_force(f_c: np.ndarray, ar_c: np.ndarray) -> float:
     """f0 (N) from calibration points: fit |f_h| = a V + b V² (a, b ≥ 0) to the horizontal
     force magnitude against airspeed V; the linear and quadratic terms are equal at V = a/b,
     where the force is 2a²/b. Returns 0 when the data show no quadratic term."""
+    from windd.core.direction import drag_terms
+
     a, b = drag_terms(np.hypot(f_c[:, 0], f_c[:, 1]), np.hypot(ar_c[:, 0], ar_c[:, 1]))
     return float(2 * a * a / b) if b > 1e-9 and a > 0 else 0.0
 
 
-def _fh_max(x: Any) -> float:
-    """The vertical model's f_h clamp from a model file (absent/null in older files: none)."""
-    return math.inf if x is None else float(x)
+def _finite_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def _bound(x: Any, default: float) -> float:
+    """A stored bound (absent/null: ``default``, i.e. none)."""
+    return default if x is None else float(x)
 
 
 def _floats(xs: Any) -> tuple[float, ...]:
@@ -274,156 +381,9 @@ def _form(form: str) -> str:
     return form
 
 
-def fit_wind_model(
-    table: CalibrationTable,
-    vehicle: str,
-    form: str = "vector",
-    lambdas: tuple[float, ...] = DEFAULT_LAMBDAS,
-    folds: int = 5,
-    seed: int = 0,
-    force_bias_sd_n: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    warp: str | float = "auto",
-    horizontal_input: str = "full",
-    cv: str = "random",
-) -> WindModel:
-    """Fit both horizontal forms and the vertical model with cross-validated λ, K and J.
+def _frame(frame: str) -> str:
+    from windd.core.estimates import FRAMES
 
-    ``form`` ("vector", "scalar" or "auto" = the lower CV error) is the one the estimator uses.
-    σ tables come from each form's held-out residuals, the table's noise SDs, and the
-    flight-to-flight repeatability of the observer's force offset ``force_bias_sd_n`` (N per
-    NED axis: accelerometer offset, thrust-curve drift) carried through the map's local
-    slope — a calibration flight learns its own offset, the next flight has another.
-    ``warp``: the TPS input warp f0 (N), "auto" (from the data's drag curve, see
-    :func:`drag_crossover_force`) or "off" (the paper's raw (m, n)). ``horizontal_input``
-    records how the table's forces were measured (estimator parameter of the same name).
-    ``cv``: how the horizontal TPS's λ is cross-validated — "random" (``folds``-fold) or
-    "levels" (leave one of the table's ``group`` labels out at a time: the points of one
-    speed level share that stretch of the calibration flight's force drift, which random
-    folds let the map learn as structure; this picks smoother maps; with fewer than three
-    labels it falls back to random folds and ``meta["cv"]`` says so). The held-out residuals
-    behind σ come from the same folds.
-    """
-    if cv not in CV_MODES:
-        raise ValueError(f"cv must be one of {', '.join(CV_MODES)}, got {cv!r}")
-    if cv == "levels" and table.group is None:
-        raise ValueError("cv='levels' needs the calibration table's group labels")
-    groups = np.asarray(table.group) if cv == "levels" else None
-    if groups is not None and len(np.unique(groups)) < MIN_CV_GROUPS:
-        cv, groups = "random", None   # too few levels to leave one out: recorded as random
-    f, ar = np.asarray(table.f_c, float), np.asarray(table.ar_c, float)
-    if warp == "auto":
-        f0 = drag_crossover_force(f, ar)
-    elif warp == "off":
-        f0 = 0.0
-    else:
-        f0 = float(warp)
-    mn = warp_force(f[:, :2], f0)
-    speed = np.hypot(ar[:, 0], ar[:, 1])
-
-    lam_s, scores_s = choose_smoothing(mn, speed, lambdas, folds, seed, groups)
-    lam_v, scores_v = choose_smoothing(mn, ar[:, :2], lambdas, folds, seed, groups)
-
-    # Held-out horizontal vector errors of each form → σ_h per axis, binned by airspeed.
-    cv_speed = np.maximum(tps_cv_predictions(mn, speed, lam_s, folds, seed, groups)[:, 0],
-                          0.0)
-    th = np.arctan2(mn[:, 1], mn[:, 0])
-    err_s = np.hypot(cv_speed * np.cos(th) - ar[:, 0], cv_speed * np.sin(th) - ar[:, 1])
-    cv_vec = tps_cv_predictions(mn, ar[:, :2], lam_v, folds, seed, groups)
-    err_v = np.linalg.norm(cv_vec - ar[:, :2], axis=1)
-    rms_s, rms_v = float(np.sqrt(np.mean(err_s**2))), float(np.sqrt(np.mean(err_v**2)))
-    vector = TpsMap(mn, ar[:, :2], lam_v)
-    direction, dir_info = _fit_direction(table, vector, mn, folds, seed)
-    cv_sp = np.hypot(cv_vec[:, 0], cv_vec[:, 1])
-    th_h = dir_info["cv_direction"]
-    err_h = np.hypot(cv_sp * np.cos(th_h) - ar[:, 0], cv_sp * np.sin(th_h) - ar[:, 1])
-    rms_h = float(np.sqrt(np.mean(err_h**2)))
-    if form == "auto":
-        form = "vector" if rms_v <= rms_s else "scalar"
-    form = _form(form)
-
-    fh = np.hypot(f[:, 0], f[:, 1])
-    (k, j), scores_z = choose_vertical(f[:, 2], fh, ar[:, 2], folds=folds, seed=seed)
-    vertical = fit_vertical(f[:, 2], fh, ar[:, 2], k, j)
-    err_z = _vertical_cv_residuals(f[:, 2], fh, ar[:, 2], k, j, folds, seed)
-
-    noise_h = None if table.noise_h is None else np.asarray(table.noise_h, float)
-    noise_v = None if table.noise_v is None else np.asarray(table.noise_v, float)
-    vz_speed = np.abs(ar[:, 2])
-    scalar = TpsMap(mn, speed, lam_s)
-    meta = {
-        "cv_rms_h_scalar": rms_s / math.sqrt(2),
-        "cv_rms_h_vector": rms_v / math.sqrt(2),
-        "cv_rms_h_hybrid": rms_h / math.sqrt(2),
-        "cv_direction_scores": dir_info["cv_scores"],
-        "cv_rms_v": vertical_cv_error(f[:, 2], fh, ar[:, 2], k, j, folds, seed),
-        "vertical_degree": k,
-        "vertical_h_degree": j,
-        "cv_lambda_scores_scalar": [[lam, s] for lam, s in scores_s.items()],
-        "cv_lambda_scores_vector": [[lam, s] for lam, s in scores_v.items()],
-        "cv_vertical_scores": [[kk, jj, s] for (kk, jj), s in scores_z.items()],
-        "n_points": len(f),
-        "force_bias_sd_n": [float(x) for x in force_bias_sd_n],
-        "horizontal_input": horizontal_input,
-        "cv": cv,
-    }
-    flat = SigmaTable((0.0,), (0.0,))
-    model = WindModel(
-        vehicle=vehicle, form=form, scalar=scalar, vector=vector, vertical=vertical,
-        sigma_h_scalar=flat, sigma_h_vector=flat, sigma_v=flat, range=calibrated_range(f),
-        table=CalibrationTable(f, ar, noise_h, noise_v, table.group), meta=meta, warp_f0=f0,
-        direction=direction,
-    )
-    bias_s, bias_v, bias_h, bias_z = _bias_sigmas(model, f, force_bias_sd_n)
-    return dataclasses.replace(
-        model,
-        sigma_h_scalar=sigma_table(speed, err_s / math.sqrt(2), _rss(noise_h, bias_s)),
-        sigma_h_vector=sigma_table(speed, err_v / math.sqrt(2), _rss(noise_h, bias_v)),
-        sigma_h_hybrid=sigma_table(speed, err_h / math.sqrt(2), _rss(noise_h, bias_h)),
-        sigma_v=sigma_table(vz_speed, err_z, _rss(noise_v, bias_z)),
-    )
-
-
-def _rss(a: np.ndarray | None, b: np.ndarray) -> np.ndarray:
-    return b if a is None else np.sqrt(np.asarray(a) ** 2 + b**2)
-
-
-_DF = 0.05  # N, finite-difference step for the maps' local slopes
-
-
-def _bias_sigmas(model: WindModel, f: np.ndarray, sd: tuple[float, float, float]
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per-axis σ (m/s) at each training force of a force offset with SD ``sd`` (N):
-    σ² = ½ Σ_j (∂A/∂f_j)² sd_j² horizontally (per axis), (∂V_v/∂f_z)² sd_z² vertically."""
-    out = []
-    for form in ("scalar", "vector", "hybrid"):
-        var = np.zeros(len(f))
-        for j in range(2):
-            d = np.zeros(3)
-            d[j] = _DF
-            jac = (model.predict(f + d, form) - model.predict(f - d, form))[:, :2] / (2 * _DF)
-            var += (jac**2).sum(axis=1) * sd[j] ** 2
-        out.append(np.sqrt(var / 2.0))
-    d = np.array([0.0, 0.0, _DF])
-    dz = (model.predict(f + d)[:, 2] - model.predict(f - d)[:, 2]) / (2 * _DF)
-    return out[0], out[1], out[2], np.abs(dz) * sd[2]
-
-
-def _fit_direction(table: CalibrationTable, vector: TpsMap, mn: np.ndarray, folds: int = 5,
-                   seed: int = 0) -> tuple[DirectionModel, dict]:
-    """The hybrid form's direction model, fitted at the speeds the vector TPS gives at the
-    training forces (those the estimator will feed it)."""
-    a = vector(mn)
-    return fit_direction(table.f_c[:, :2], table.ar_c[:, :2], np.hypot(a[:, 0], a[:, 1]),
-                         folds, seed, table.group)
-
-
-def _vertical_cv_residuals(fz: np.ndarray, fh: np.ndarray, target: np.ndarray, k: int, j: int,
-                           folds: int, seed: int) -> np.ndarray:
-    from windd.core.tps import kfold_indices
-
-    out = np.empty_like(target)
-    idx = np.arange(len(fz))
-    for test in kfold_indices(len(fz), folds, seed):
-        train = np.setdiff1d(idx, test)
-        out[test] = fit_vertical(fz[train], fh[train], target[train], k, j)(fz[test], fh[test])
-    return out - target
+    if frame not in FRAMES:
+        raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
+    return frame
