@@ -74,8 +74,9 @@ from windd.baselines.trim import TrimmedMap, baseline_trim
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.alignment import align_batch, tick_times
 from windd.core.estimator import WindEstimator
+from windd.core.model_fit import fit_wind_model
 from windd.core.telemetry import SampleBatch
-from windd.core.wind_model import CalibrationTable, fit_wind_model
+from windd.core.wind_model import CalibrationTable
 from windd.logs import read_log
 from windd.model_file import load_model, save_model
 

@@ -24,8 +24,9 @@ from bench_common import median_time, report
 
 from windd import synthetic
 from windd.core.estimator import WindEstimator
+from windd.core.model_fit import fit_wind_model
 from windd.core.telemetry import SampleBatch
-from windd.core.wind_model import CalibrationTable, fit_wind_model
+from windd.core.wind_model import CalibrationTable
 
 
 def table_289() -> CalibrationTable:

@@ -32,7 +32,7 @@ from tools.bench_common import median_time, report
 from windd import synthetic
 from windd.config import load_vehicle
 from windd.core.estimator import WindEstimator
-from windd.core.wind_model import fit_wind_model
+from windd.core.model_fit import fit_wind_model
 from windd.evaluation.replay import replay, write_outputs
 
 ROOT = Path(__file__).resolve().parents[1]

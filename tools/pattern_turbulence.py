@@ -58,7 +58,8 @@ from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.calib.unknown_wind import LEVEL_M_S
 from windd.config import load_vehicle
 from windd.core import frames
-from windd.core.wind_model import CalibrationTable, fit_wind_model
+from windd.core.model_fit import fit_wind_model
+from windd.core.wind_model import CalibrationTable
 from windd.evaluation.trim_replay import TrimMark, estimate_with_trims
 from windd.model_file import load_model
 

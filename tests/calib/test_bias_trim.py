@@ -6,7 +6,7 @@ import pytest
 
 from windd import synthetic
 from windd.calib.bias_trim import BiasTrim, TrimParams, apply_trim, zero_airspeed_force
-from windd.core.wind_model import fit_wind_model
+from windd.core.model_fit import fit_wind_model
 
 
 @pytest.fixture(scope="module")

@@ -94,8 +94,9 @@ def test_truth_not_covering_the_log_exit_65(logs, tmp_path, capsys) -> None:
     assert not (tmp_path / "m.npz").exists()
 
 
-def test_no_steady_segments_exit_65(logs, tmp_path, capsys) -> None:
-    # A flight whose velocity never holds still, labelled still air: no steady airflow.
+def test_a_dynamic_flight_calibrates_time_resolved_and_steady_mode_refuses_it(
+        logs, tmp_path, capsys) -> None:
+    # A flight whose velocity never holds still, in still air: no steady segment at all.
     n = 3000
     t = np.arange(n) * 0.02
     vel = np.c_[2 * np.sin(t / 2), 2 * np.cos(t / 3), np.zeros(n)]
@@ -103,10 +104,17 @@ def test_no_steady_segments_exit_65(logs, tmp_path, capsys) -> None:
 
     b, _ = synthetic.flight(vel, 0.5 * np.sin(t), np.zeros(3))
     log = synth.write_log(tmp_path / "wobble.csv", synth.noisy(b, 3))
-    rc = main(["calibrate", "--vehicle", str(synth.VEHICLE), "--log", str(log), "--truth",
-               "still", "--out", str(tmp_path / "m.npz")])
-    assert rc == 65
-    assert "steady segment" in capsys.readouterr().err
+    base = ["calibrate", "--vehicle", str(synth.VEHICLE), "--log", str(log), "--truth",
+            "still", "--out", str(tmp_path / "m.npz")]
+    assert main([*base, "--points", "steady"]) == 65
+    err = capsys.readouterr().err
+    assert "steady segment" in err and "0 point(s) (steady" in err
+    assert main(base) == 0                      # the default takes the whole flight
+    out = capsys.readouterr().out
+    assert f"log: {log}: " in out and "(time, " in out
+    m = load_model(tmp_path / "m.npz")
+    assert m.meta["calibration_logs"][0]["mode"] == "time"
+    assert m.meta["cv"] == "blocks" and m.frame == "body"
 
 
 def test_missing_files_exit_66_and_bad_vehicle_exit_78(logs, tmp_path) -> None:

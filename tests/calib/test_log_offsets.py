@@ -150,7 +150,7 @@ def test_cli_prints_and_records_the_offsets(two_flights: Path, capsys) -> None:
             "--truth", str(d / "tunnel_truth.csv"), "--log", str(d / "vertical.csv"),
             "--truth", "still", "--no-noise-pass"]
     assert main([*args, "--out", str(d / "aligned.npz")]) == 0
-    assert "log offset: vertical.csv: shifted -0.2" in capsys.readouterr().out
+    assert f"log offset: {d / 'vertical.csv'}: shifted -0.2" in capsys.readouterr().out
     m = load_model(d / "aligned.npz")
     rec = {Path(w["log"]).name: w for w in m.meta["log_force_offsets_n"]}
     assert rec["vertical.csv"]["shifted"] and rec["vertical.csv"]["zero_points"] >= 1
@@ -164,6 +164,6 @@ def test_cli_cv_levels_is_recorded_and_reported(two_flights: Path, capsys) -> No
     assert main(["calibrate", "--vehicle", str(synth.VEHICLE), "--log", str(d / "tunnel.csv"),
                  "--truth", str(d / "tunnel_truth.csv"), "--out", str(d / "levels.npz"),
                  "--no-noise-pass", "--cv", "levels", "--report", str(d / "report")]) == 0
-    assert "λ by leave-one-level-out CV" in capsys.readouterr().out
+    assert "levels CV over 5 folds" in capsys.readouterr().out   # 0, 1, 2, 4, 6 m/s
     assert load_model(d / "levels.npz").meta["cv"] == "levels"
     assert (d / "report" / "report.json").exists()

@@ -6,7 +6,7 @@ import pytest
 from tests.evaluation import synth
 from windd import synthetic
 from windd.config import load_vehicle
-from windd.core.wind_model import fit_wind_model
+from windd.core.model_fit import fit_wind_model
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from windd.core.wind_model import CalibrationTable, WindModel, fit_wind_model
+from windd.core.model_fit import fit_wind_model
+from windd.core.tps import MAX_CENTRES
+from windd.core.wind_model import WindModel
 
 
 @dataclass(frozen=True)
@@ -150,13 +152,14 @@ def apply_trim(model: WindModel, trim_n: tuple[float, float, float] | np.ndarray
     the hover's measurement is the better one for both."""
     t = model.table
     zero = zero_airspeed_force(model) + np.asarray(trim_n, float)
-    table = CalibrationTable(t.f_c + np.asarray(trim_n, float), t.ar_c, t.noise_h, t.noise_v,
-                             t.group)
+    table = dataclasses.replace(t, f_c=t.f_c + np.asarray(trim_n, float))
     fb = tuple(model.meta.get("force_bias_sd_n", (0.0, 0.0, 0.0)))
     out = fit_wind_model(table, model.vehicle, model.form, force_bias_sd_n=fb,  # type: ignore[arg-type]
                          warp=model.warp_f0 if model.warp_f0 > 0 else "off",
                          horizontal_input=model.meta.get("horizontal_input", "full"),
-                         cv=model.meta.get("cv", "random") if t.group is not None else "random")
+                         cv=model.meta.get("cv", "random"), frame=model.frame,
+                         load=model.load_scale if model.load_scale > 0 else "off",
+                         max_centres=model.meta.get("max_centres", MAX_CENTRES))
     meta = {**model.meta, **{k: v for k, v in out.meta.items() if k.startswith("cv_")},
             "bias_trim_n": [float(x) for x in np.asarray(trim_n, float)]}
     fields = {f: getattr(out, f) for f in out.__dataclass_fields__}

@@ -1,27 +1,33 @@
 """``windd calibrate`` as a function: logs with known wind → a fitted, saved-ready model.
 
-1. Each log: :func:`windd.calib.dataset.prepare_log` (observer forces, targets, segments).
-2. Average the segments into points (the paper reduced its sweep to 289 such points).
-3. Fit with :func:`windd.core.wind_model.fit_wind_model` (scalar and vector TPS, vertical
-   polynomial, λ, K and J cross-validated; ``form="auto"`` picks the lower CV error).
-4. Noise pass: run the estimator *with* that model over the same logs and take, per
+1. Each log: :func:`windd.calib.dataset.prepare_log` (observer forces, load factors,
+   lag-matched targets in the map frame, steady segments).
+2. Points per log (:mod:`windd.calib.points`): steady-segment averages where holds make up
+   most of the log (the paper reduced its sweep to 289 such points), otherwise every usable
+   tick, decimated; each point weighs the seconds it stands for.
+3. Fit with :func:`windd.core.model_fit.fit_wind_model` (scalar and vector TPS, load input,
+   vertical polynomial; λ, the load scaling, K and J cross-validated over contiguous blocks
+   of flight; ``form="auto"`` picks the lower CV error).
+4. Noise pass: run the estimator *with* that model over the same logs and take, per steady
    segment, the SD of the estimate's error against the truth per axis (past the dynamic
    filter's own settling) → ``CalibrationTable.noise_h`` / ``noise_v``; refit, so σ covers
-   both the map's residuals and the streaming estimate's short-term noise.
+   both the map's residuals and the streaming estimate's short-term noise. Time-resolved
+   points are single ticks: their held-out residuals already carry that noise.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from windd.calib.coverage import Coverage, coverage_of
-from windd.calib.dataset import LogData, Points, average_points, prepare_log, target_in_c
+from windd.calib.dataset import LogData, Points, prepare_log, with_wind
 from windd.calib.log_offsets import LogOffsets, align_by_map, align_log_offsets
+from windd.calib.points import LogPoints, PointParams, choose_mode, concat, log_points
 from windd.calib.segments import SegmentParams
 from windd.calib.unknown_wind import (
     SteadyWindFit,
@@ -31,12 +37,12 @@ from windd.calib.unknown_wind import (
     turbulence_warning,
 )
 from windd.config import VehicleConfig
-from windd.core.tps import DEFAULT_LAMBDAS, TpsMap, choose_smoothing
+from windd.core.model_fit import fit_wind_model
+from windd.core.tps import DEFAULT_LAMBDAS, MAX_CENTRES, TpsMap, choose_smoothing
 from windd.core.wind_model import (
     CalibrationTable,
     WindModel,
     drag_crossover_force,
-    fit_wind_model,
     warp_force,
 )
 from windd.evaluation.errors import NoSteadySegmentsError
@@ -44,7 +50,7 @@ from windd.evaluation.run import estimate
 from windd.evaluation.truth import Truth
 
 MIN_POINTS = 10
-"""Fewest steady points a fit accepts (the model needs at least 10)."""
+"""Fewest points a fit accepts (the model needs at least 10)."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +58,7 @@ class CalibrationOptions:
     """Choices of one calibration run."""
 
     segments: SegmentParams = field(default_factory=SegmentParams)
+    points: PointParams = field(default_factory=PointParams)
     form: str = "auto"
     lambdas: tuple[float, ...] = DEFAULT_LAMBDAS
     folds: int = 5
@@ -59,9 +66,17 @@ class CalibrationOptions:
     noise_pass: bool = True
     filter_settle_time_constants: float = 3.0
     """Noise pass: skip this many dynamic-filter time constants τ(speed) into a segment."""
-    cv: str = "random"
-    """How the horizontal TPS's λ is cross-validated: "random" folds or "levels" (leave one
-    speed level out; see :func:`windd.core.wind_model.fit_wind_model`)."""
+    cv: str = "blocks"
+    """Folds of every cross-validated choice: "blocks" (contiguous stretches of flight,
+    ``points.block_s``), "random" or "levels" (leave one speed level out); see
+    :func:`windd.core.model_fit.cv_tests`."""
+    frame: str = "body"
+    """Map frame: "body" (the body's x-y plane) or "heading" (the paper's C)."""
+    load: str | float = "auto"
+    """Whether the TPS reads the load factor: "auto" (when the logs span it and the CV
+    prefers it), "off", or a scaling (N per unit load)."""
+    max_centres: int = MAX_CENTRES
+    """Cap on each TPS's centres (weighted cell means above it)."""
     align_logs: bool = True
     """Move each log's zero-airspeed force to the logs' common zero before fitting
     (:mod:`windd.calib.log_offsets`)."""
@@ -84,20 +99,32 @@ class CalibrationResult:
     log_offsets: LogOffsets | None = None
     """The force shift given to each log (None when alignment was off); ``points.f_c`` is
     after it."""
+    log_points: list[LogPoints] = field(default_factory=list)
+    """Per log: the mode, the points it gave and what was dropped."""
 
 
-def segment_noise(logs: Sequence[LogData], vehicle: VehicleConfig, model: WindModel,
-                  settle_tau: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
-    """Per segment (in :func:`average_points` order): SD (m/s) of the streaming estimate's
-    error per horizontal axis (RMS of N and E) and vertically, from the estimator run with
-    ``model``. Segments without enough valid ticks get the median of the others."""
+def segment_noise(logs: Sequence[LogData], modes: Sequence[str], vehicle: VehicleConfig,
+                  model: WindModel, settle_tau: float = 3.0,
+                  counts: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per point (in :func:`windd.calib.points.log_points` order): SD (m/s) of the streaming
+    estimate's error per horizontal axis (RMS of N and E) and vertically within each steady
+    segment, from the estimator run with ``model``; 0 for the time-resolved points of a log
+    in mode "time" (``counts`` of them), whose held-out residuals already hold that noise.
+    Segments without enough valid ticks get the median of the others."""
     params = vehicle.estimator_params()
     rate = vehicle.filter.rate_hz
-    nh, nv = [], []
-    for d in logs:
+    nh, nv, steady = [], [], []
+    for k, (d, mode) in enumerate(zip(logs, modes, strict=True)):
+        if mode != "steady":
+            n = counts[k] if counts is not None else 0
+            nh += [0.0] * n
+            nv += [0.0] * n
+            steady += [False] * n
+            continue
         est = estimate(d.samples, params, model)
         err = est.wind_n - d.truth_wind
         for s in d.segments:
+            steady.append(True)
             sp = float(np.hypot(*d.target_c[s.start : s.stop, :2].mean(axis=0)))
             tau = float(np.interp(sp, params.schedule.speeds_m_s, params.schedule.taus_s))
             skip = round(settle_tau * tau * rate)
@@ -111,10 +138,10 @@ def segment_noise(logs: Sequence[LogData], vehicle: VehicleConfig, model: WindMo
             sd = e.std(axis=0)
             nh.append(math.sqrt((sd[0] ** 2 + sd[1] ** 2) / 2))
             nv.append(float(sd[2]))
-    h, v = np.asarray(nh), np.asarray(nv)
+    h, v, st = np.asarray(nh), np.asarray(nv), np.asarray(steady, bool)
     for x in (h, v):
         bad = ~np.isfinite(x)
-        x[bad] = np.nanmedian(x) if (~bad).any() else 0.0
+        x[bad] = np.nanmedian(x[st]) if (st & ~bad).any() else 0.0
     return h, v
 
 
@@ -136,31 +163,41 @@ def _horizontal_map_fit(o: CalibrationOptions):
 
 
 def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | Path | Truth]],
-              options: CalibrationOptions | None = None) -> CalibrationResult:
+              options: CalibrationOptions | None = None,
+              progress: Callable[[str], None] | None = None) -> CalibrationResult:
     """Calibrate ``vehicle`` from ``(log, truth)`` pairs (truth: CSV path, "still" or a
     :class:`Truth`). Raises :class:`NoSteadySegmentsError` when fewer than
-    :data:`MIN_POINTS` steady segments are found (the message gives the count per log)."""
+    :data:`MIN_POINTS` points are found (the message says what each log gave and why).
+    ``progress`` receives a line per step (reading a log, fitting)."""
     o = options or CalibrationOptions()
+    say = progress or (lambda _msg: None)
     logs, unknown = [], {}
     for k, (log, truth) in enumerate(sources):
         mode = parse_unknown_steady(truth) if isinstance(truth, str | Path) else False
         if mode is not False:
             unknown[k] = mode
             truth = Truth(str(truth).strip().lower())  # segments from −v: the wind is steady
-        logs.append(prepare_log(log, truth, vehicle, o.segments))
+        say(f"reading log {k + 1}/{len(sources)}: {log}")
+        logs.append(prepare_log(log, truth, vehicle, o.segments, o.frame))
     wind_fit, windows = None, []
     if unknown:
         logs, wind_fit, windows = _solve_unknown_wind(logs, unknown)
-    points = average_points(logs)
+    rate = vehicle.filter.rate_hz
+    modes = [choose_mode(d, o.points, k in unknown) for k, d in enumerate(logs)]
+    parts = [log_points(d, k, m, o.points, rate) for k, (d, m) in enumerate(zip(logs, modes,
+                                                                             strict=True))]
+    summaries = [s for _, s in parts]
+    points = concat([p for p, _ in parts])
     if len(points) < MIN_POINTS:
-        per = ", ".join(f"{Path(d.log_path).name}: {len(d.segments)}" for d in logs)
-        s = o.segments
+        per = "; ".join(f"{d.log_path}: {s.describe()}" for d, s in zip(logs, summaries,
+                                                                        strict=True))
+        seg = o.segments
         raise NoSteadySegmentsError(
-            f"found {len(points)} steady segment(s) ({per}); need at least {MIN_POINTS}. "
-            f"A segment needs the true airflow steady to {s.target_sd_max_m_s} m/s SD and "
-            f"the yaw to {s.yaw_sd_max_deg}° SD over {s.window_s} s windows, then "
-            f"{s.min_duration_s} s after settling; fly longer holds or loosen the thresholds"
-        )
+            f"found {len(points)} calibration point(s) ({per}); need at least {MIN_POINTS}. "
+            f"A time-resolved log needs usable ticks with a truth past the "
+            f"{vehicle.filter.warmup_s:g} s warm-up; a steady segment needs the true airflow "
+            f"steady to {seg.target_sd_max_m_s} m/s SD and the yaw to {seg.yaw_sd_max_deg}° "
+            f"SD over {seg.window_s} s windows, then {seg.min_duration_s} s after settling")
     offsets = None
     if o.align_logs:
         f_aligned, offsets = align_log_offsets(points.f_c, points.ar_c, points.log_index,
@@ -173,18 +210,25 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
             offsets = LogOffsets(offsets.shift_n + by_map, offsets.zero_points,
                                  offsets.shifted | moved, moved)
         points = replace(points, f_c=f_aligned)
-    group = points.speed_level
-    table = CalibrationTable(points.f_c, points.ar_c, group=group)
-    model = fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
-                           force_bias_sd_n=vehicle.force_bias_sd_n,
-                           horizontal_input=vehicle.observer.horizontal_input, cv=o.cv)
+
+    def fit(noise_h: np.ndarray | None = None, noise_v: np.ndarray | None = None
+            ) -> WindModel:
+        table = CalibrationTable(points.f_c, points.ar_c, noise_h, noise_v,
+                                 points.speed_level, points.load, points.weight, points.block)
+        say(f"fitting {len(points)} points (λ, load and vertical degrees by {o.cv} CV)")
+        return fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
+                              force_bias_sd_n=vehicle.force_bias_sd_n,
+                              horizontal_input=vehicle.observer.horizontal_input, cv=o.cv,
+                              frame=o.frame, load=o.load, max_centres=o.max_centres)
+
+    model = fit()
     noise_h = noise_v = None
-    if o.noise_pass:
-        noise_h, noise_v = segment_noise(logs, vehicle, model, o.filter_settle_time_constants)
-        table = CalibrationTable(points.f_c, points.ar_c, noise_h, noise_v, group)
-        model = fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
-                               force_bias_sd_n=vehicle.force_bias_sd_n,
-                               horizontal_input=vehicle.observer.horizontal_input, cv=o.cv)
+    if o.noise_pass and "steady" in modes:
+        say("noise pass: the estimator with this model over the steady segments")
+        noise_h, noise_v = segment_noise(logs, modes, vehicle, model,
+                                         o.filter_settle_time_constants,
+                                         [s.points for s in summaries])
+        model = fit(noise_h, noise_v)
     if wind_fit is not None:
         msg = turbulence_warning(float(model.meta["cv_rms_h_vector"]),
                                  np.hypot(points.ar_c[:, 0], points.ar_c[:, 1]))
@@ -192,8 +236,12 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
             wind_fit.warnings.append(msg)
     meta = dict(model.meta)
     meta["calibration_logs"] = [
-        {"log": d.log_path, "truth": d.truth.source, "segments": len(d.segments)} for d in logs]
+        {"log": d.log_path, "truth": d.truth.source, "segments": len(d.segments),
+         "mode": s.mode, "points": s.points, "used_s": s.used_s,
+         "steady_share": s.steady_share, "dropped_s": s.dropped_s}
+        for d, s in zip(logs, summaries, strict=True)]
     meta["segment_params"] = {k: getattr(o.segments, k) for k in o.segments.__dataclass_fields__}
+    meta["point_params"] = {k: getattr(o.points, k) for k in o.points.__dataclass_fields__}
     if windows:
         meta["unknown_wind_windows"] = windows
     if offsets is not None and offsets.shifted.any():
@@ -204,10 +252,9 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
             for k, d in enumerate(logs)]
     if wind_fit is not None and wind_fit.warnings:
         meta["unknown_wind_warnings"] = list(wind_fit.warnings)
-    model = WindModel(**{**{f: getattr(model, f) for f in model.__dataclass_fields__},
-                         "meta": meta})
+    model = replace(model, meta=meta)
     return CalibrationResult(model, points, logs, coverage_of(points.ar_c), noise_h, noise_v,
-                             wind_fit, windows, offsets)
+                             wind_fit, windows, offsets, summaries)
 
 
 def _solve_unknown_wind(logs: list[LogData], unknown: dict[int, float | None]
@@ -271,7 +318,7 @@ def _solve_unknown_wind(logs: list[LogData], unknown: dict[int, float | None]
         kl = np.zeros(len(t), int) if w_s is None else np.floor((t - t_ref) / w_s).astype(int)
         near = idx[np.abs(kl[:, None] - keys[None, :]).argmin(axis=1)]
         wind = fit.wind_n[near]
-        out[j] = replace(d, truth_wind=wind, target_c=target_in_c(wind, d.samples.vel_n, d.yaw))
+        out[j] = with_wind(d, wind)
     windows = [{"log": logs[j].log_path, "t0_s": a, "t1_s": b,
                 "wind_n": [float(x) for x in fit.wind_n[k]], "se_m_s": float(fit.wind_se[k])}
                for k, (j, a, b) in enumerate(spans)]

@@ -1,16 +1,18 @@
-"""Calibration data from logs: observer forces and true relative airspeed, averaged over
-steady segments.
+"""Calibration data from logs: observer forces, load factors and lag-matched targets per tick.
 
 For each log: read → tick-align at the vehicle's rate → ``WindEstimator(params,
-model=None).run_batch`` gives the observer force in C per tick (the daemon's own core).
-Target A_r in C = (truth wind interpolated onto the ticks − logged velocity), rotated into
-the heading frame by the logged yaw (the measured yaw, as the estimator uses). Steady
-segments (:mod:`windd.calib.segments`) are averaged to one point each.
+model=None).run_batch`` gives the maps' force inputs and the load factor per tick (the
+daemon's own core). The target is the true relative airflow (truth wind interpolated onto
+the ticks − logged velocity) passed through the observer's own response and put in the map
+frame (:meth:`WindEstimator.airflow_targets`): the force of a tick describes the airflow of
+about m/k seconds before, and so must its target, or dynamic flight teaches the map the
+vehicle's acceleration times m/k. Steady segments (:mod:`windd.calib.segments`) are found on
+those targets; :mod:`windd.calib.points` turns a log into points.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +20,7 @@ import numpy as np
 from windd.calib.segments import Segment, SegmentParams, find_segments
 from windd.config import VehicleConfig
 from windd.core import frames
-from windd.core.estimator import EstimateBatch, EstimateFlag
+from windd.core.estimator import EstimateBatch, EstimateFlag, EstimatorParams, WindEstimator
 from windd.core.telemetry import SampleBatch
 from windd.evaluation.run import align_log, estimate, read_vehicle_log
 from windd.evaluation.truth import Truth, load_truth
@@ -28,9 +30,11 @@ from windd.evaluation.truth import Truth, load_truth
 class LogData:
     """One calibration log on its tick grid (N ticks).
 
-    ``truth_wind`` (N, 3) NED m/s; ``target_c`` (N, 3) true A_r in C (m/s); ``yaw`` (N,)
-    rad (NaN where the sample is unusable); ``usable`` (N,) ticks with an observer force,
-    past warm-up and with truth; ``segments`` the steady stretches.
+    ``truth_wind`` (N, 3) NED m/s; ``target_c`` (N, 3) lag-matched true A_r in the map frame
+    (x, y) and NED (z), m/s; ``load`` (N,) the filtered load factor; ``yaw`` (N,) rad (NaN
+    where the sample is unusable); ``usable`` (N,) ticks with an observer force, past warm-up
+    and with truth; ``segments`` the steady stretches; ``params`` the estimator's settings
+    the forces were computed with.
     """
 
     log_path: str
@@ -42,6 +46,8 @@ class LogData:
     yaw: np.ndarray
     usable: np.ndarray
     segments: list[Segment] = field(default_factory=list)
+    params: EstimatorParams | None = None
+    load: np.ndarray | None = None
 
     @property
     def t_s(self) -> np.ndarray:
@@ -51,9 +57,11 @@ class LogData:
 
 @dataclass(frozen=True)
 class Points:
-    """Averaged steady segments (P points): ``f_c`` (P, 3) mean observer force in C (N),
-    ``ar_c`` (P, 3) mean true A_r in C (m/s), ``f_sd`` (P, 3) force SD within the segment,
-    ``log_index`` (P,), ``t0_s``/``t1_s`` (P,) segment span, ``yaw_deg`` (P,) mean yaw."""
+    """Calibration points (P): ``f_c`` (P, 3) force inputs (N), ``ar_c`` (P, 3) lag-matched
+    true A_r (m/s), ``f_sd`` (P, 3) force SD within a steady segment (0 for a tick),
+    ``log_index`` (P,), ``t0_s``/``t1_s`` (P,) span, ``yaw_deg`` (P,) mean yaw, ``load`` (P,)
+    load factor, ``weight`` (P,) seconds of flight the point stands for, ``kind`` (P,)
+    "steady" | "time", ``block`` (P,) contiguous-block label (log and stretch)."""
 
     f_c: np.ndarray
     ar_c: np.ndarray
@@ -62,6 +70,10 @@ class Points:
     t0_s: np.ndarray
     t1_s: np.ndarray
     yaw_deg: np.ndarray
+    load: np.ndarray
+    weight: np.ndarray
+    kind: np.ndarray
+    block: np.ndarray
 
     def __len__(self) -> int:
         return len(self.f_c)
@@ -87,18 +99,17 @@ def heading_yaw(samples: SampleBatch) -> np.ndarray:
     return yaw
 
 
-def target_in_c(truth_wind: np.ndarray, vel_n: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """True A_r in C (N, 3): (truth wind − velocity) rotated by ``yaw`` (N,) rad."""
-    ar_n = np.asarray(truth_wind, float) - np.asarray(vel_n, float)
-    out = np.empty_like(ar_n)
-    out[:, :2] = frames.ned_to_heading_batch(ar_n[:, :2], yaw)
-    out[:, 2] = ar_n[:, 2]
-    return out
+def lag_matched_targets(samples: SampleBatch, params: EstimatorParams, wind_n: np.ndarray
+                        ) -> np.ndarray:
+    """Targets (N, 3) of a log flown in the wind ``wind_n`` (N, 3) NED m/s: the true A_r =
+    wind − logged velocity through the observer's response, in the map frame."""
+    ar_n = np.asarray(wind_n, float) - np.asarray(samples.vel_n, float)
+    return WindEstimator(params, None).airflow_targets(samples, ar_n)
 
 
 def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: VehicleConfig,
-                p: SegmentParams | None = None) -> LogData:
-    """Read, align, observe and segment one calibration log.
+                p: SegmentParams | None = None, frame: str = "body") -> LogData:
+    """Read, align, observe and segment one calibration log, with forces in ``frame``.
 
     Raises ``FileNotFoundError``, :class:`windd.logs.LogReadError` or
     :class:`~windd.evaluation.errors.TruthError` (truth not covering the log).
@@ -107,35 +118,23 @@ def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: Vehicl
     tr = truth if isinstance(truth, Truth) else load_truth(truth)
     log = read_vehicle_log(log_path, vehicle)
     samples = align_log(log, vehicle.filter.rate_hz)
-    est = estimate(samples, vehicle.estimator_params(), None)
+    params = replace(vehicle.estimator_params(), frame=frame)
+    est = estimate(samples, params, None)
     have_force = np.isfinite(est.force_c).all(axis=1)
     tr.require_cover(samples.time_us[have_force], f"log {log_path}")
     wind = tr.wind_at(samples.time_us)
     yaw = heading_yaw(samples)
-    target = target_in_c(wind, samples.vel_n, yaw)
+    target = lag_matched_targets(samples, params, wind)
     usable = (have_force & ((est.flags & int(EstimateFlag.WARMING_UP)) == 0)
               & np.isfinite(target).all(axis=1))
     segs = find_segments(target, yaw, usable, vehicle.filter.rate_hz,
                          settle_seconds(vehicle, p), p)
-    return LogData(str(log_path), tr, samples, est, wind, target, yaw, usable, segs)
+    return LogData(str(log_path), tr, samples, est, wind, target, yaw, usable, segs, params,
+                   est.load)
 
 
-def average_points(logs: list[LogData]) -> Points:
-    """One point per steady segment of every log."""
-    f, a, sd, li, t0, t1, yw = [], [], [], [], [], [], []
-    for k, d in enumerate(logs):
-        t = d.t_s
-        for s in d.segments:
-            fc = d.estimates.force_c[s.start : s.stop]
-            f.append(fc.mean(axis=0))
-            sd.append(fc.std(axis=0))
-            a.append(d.target_c[s.start : s.stop].mean(axis=0))
-            y = d.yaw[s.start : s.stop]
-            yw.append(np.degrees(np.arctan2(np.sin(y).mean(), np.cos(y).mean())) % 360.0)
-            li.append(k)
-            t0.append(t[s.start])
-            t1.append(t[s.stop - 1])
-    def arr(x: list, cols: int) -> np.ndarray:
-        return np.asarray(x, float).reshape(-1, cols)
-    return Points(arr(f, 3), arr(a, 3), arr(sd, 3), np.asarray(li, int),
-                  np.asarray(t0, float), np.asarray(t1, float), np.asarray(yw, float))
+def with_wind(d: LogData, wind_n: np.ndarray) -> LogData:
+    """``d`` with another truth wind (N, 3) NED m/s and the targets that follow from it."""
+    assert d.params is not None
+    return replace(d, truth_wind=wind_n, target_c=lag_matched_targets(d.samples, d.params,
+                                                                       wind_n))

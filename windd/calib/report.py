@@ -24,36 +24,36 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from windd.calib.calibrate import CalibrationResult
-from windd.core.tps import kfold_indices, tps_cv_predictions
-from windd.core.vertical import fit_vertical
-from windd.core.wind_model import warp_force
+from windd.core.model_fit import cv_tests
+from windd.core.tps import MAX_CENTRES, tps_cv_predictions
+from windd.core.vertical import vertical_cv_residuals
 
 
 def cv_by_level(result: CalibrationResult, folds: int = 5, seed: int = 0) -> dict[str, Any]:
-    """Held-out errors per speed level: horizontal per-axis RMS (m/s) of each form, and the
-    vertical RMS per A_r,z level."""
+    """Held-out errors per speed level, on the folds the fit used: horizontal per-axis RMS
+    (m/s) of each form, and the vertical RMS per A_r,z level."""
     m = result.model
-    f, ar = m.table.f_c, m.table.ar_c
-    mn = warp_force(f[:, :2], m.warp_f0)   # the inputs the maps were fitted on
-    groups = m.table.group if m.meta.get("cv") == "levels" else None
+    t = m.table
+    f, ar = t.f_c, t.ar_c
+    tests, _ = cv_tests(t, str(m.meta.get("cv", "random")), folds, seed)
+    x = m.tps_inputs(f[:, :2], t.load)   # the inputs the maps were fitted on
+    w = None if t.weight is None else np.asarray(t.weight, float) / np.mean(t.weight)
+    cap = int(m.meta.get("max_centres", MAX_CENTRES))
     speed = np.hypot(ar[:, 0], ar[:, 1])
-    th = np.arctan2(mn[:, 1], mn[:, 0])
-    ps = np.maximum(tps_cv_predictions(mn, speed, m.scalar.smoothing, folds, seed, groups)[:, 0],
-                    0.0)
+    th = np.arctan2(f[:, 1], f[:, 0])
+    ps = np.maximum(tps_cv_predictions(x, speed, m.scalar.smoothing, tests=tests, weights=w,
+                                       max_centres=cap)[:, 0], 0.0)
     es = np.c_[ps * np.cos(th), ps * np.sin(th)] - ar[:, :2]
-    ev = tps_cv_predictions(mn, ar[:, :2], m.vector.smoothing, folds, seed, groups) - ar[:, :2]
+    ev = tps_cv_predictions(x, ar[:, :2], m.vector.smoothing, tests=tests, weights=w,
+                            max_centres=cap) - ar[:, :2]
     fh = np.hypot(f[:, 0], f[:, 1])
-    pz = np.empty(len(f))
-    idx = np.arange(len(f))
-    k, j = m.vertical.degree, len(m.vertical.fh_coeffs)
-    for test in kfold_indices(len(f), folds, seed):
-        train = np.setdiff1d(idx, test)
-        pz[test] = fit_vertical(f[train, 2], fh[train], ar[train, 2], k, j)(f[test, 2], fh[test])
-    ez = pz - ar[:, 2]
+    ez = vertical_cv_residuals(f[:, 2], fh, ar[:, 2], m.vertical.degree,
+                               len(m.vertical.fh_coeffs), tests, w)
     lv = np.round(speed).astype(int)
     lz = np.round(ar[:, 2]).astype(int)
 
     def rms(e: np.ndarray) -> float:
+        e = e[np.isfinite(e)]
         return float(math.sqrt(np.mean(e * e))) if e.size else math.nan
 
     horiz = {str(v): {"n": int((lv == v).sum()), "scalar": rms(es[lv == v]),
@@ -70,7 +70,14 @@ def report_data(result: CalibrationResult) -> dict[str, Any]:
         "vehicle": m.vehicle,
         "points": len(result.points),
         "logs": [{"log": d.log_path, "truth": d.truth.source, "ticks": len(d.samples),
-                  "segments": len(d.segments)} for d in result.logs],
+                  "segments": len(d.segments),
+                  **({"mode": lp.mode, "points": lp.points, "used_s": lp.used_s,
+                      "dropped_s": lp.dropped_s} if lp is not None else {})}
+                 for d, lp in zip(result.logs, result.log_points or [None] * len(result.logs),
+                                  strict=True)],
+        "frame": m.frame,
+        "load_scale": m.load_scale,
+        "cv": meta.get("cv"),
         "form": m.form,
         "lambda_scalar": m.scalar.smoothing,
         "lambda_vector": m.vector.smoothing,
@@ -93,10 +100,16 @@ def report_data(result: CalibrationResult) -> dict[str, Any]:
 
 def report_text(data: dict[str, Any]) -> str:
     """Human-readable report from :func:`report_data`."""
-    lines = [f"windd calibration for vehicle {data['vehicle']!r}: {data['points']} steady points"]
+    lines = [f"windd calibration for vehicle {data['vehicle']!r}: {data['points']} points, "
+             f"{data['frame']} frame, load input "
+             f"{'on' if data['load_scale'] else 'off'}, {data['cv']} cross-validation"]
     for lg in data["logs"]:
+        drops = ", ".join(f"{k} {v:.1f} s" for k, v in lg.get("dropped_s", {}).items() if v)
         lines.append(f"  {lg['log']}  (truth {lg['truth']}): {lg['ticks']} ticks, "
-                     f"{lg['segments']} segments")
+                     f"{lg['segments']} segments"
+                     + (f"; {lg['points']} points ({lg['mode']}, {lg['used_s']:.1f} s used)"
+                        if "mode" in lg else "")
+                     + (f"; dropped {drops}" if drops else ""))
     lines.append(f"form used: {data['form']}  (CV RMS per horizontal axis: scalar "
                  f"{data['cv_rms_h_scalar_m_s']:.3f} m/s, vector {data['cv_rms_h_vector_m_s']:.3f}"
                  f" m/s)")
@@ -153,10 +166,9 @@ def plot_surface(result: CalibrationResult, path: Path) -> Path:
     lim = float(np.hypot(f[:, 0], f[:, 1]).max()) * 1.1 or 1.0
     g = np.linspace(-lim, lim, 81)
     gm, gn = np.meshgrid(g, g)
-    pts = np.c_[gm.ravel(), gn.ravel()]
-    zs = np.maximum(m.scalar(pts)[:, 0], 0.0).reshape(gm.shape)
-    vv = m.vector(pts)
-    zv = np.hypot(vv[:, 0], vv[:, 1]).reshape(gm.shape)
+    pts = np.c_[gm.ravel(), gn.ravel(), np.zeros(gm.size)]  # at load factor 1 (level hover)
+    zs = np.hypot(*m.predict(pts, "scalar")[:, :2].T).reshape(gm.shape)
+    zv = np.hypot(*m.predict(pts, "vector")[:, :2].T).reshape(gm.shape)
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.4))
     sp = np.hypot(ar[:, 0], ar[:, 1])
     for a, z, title in ((ax[0], zs, f"scalar TPS, λ={m.scalar.smoothing:g}"),
@@ -165,8 +177,8 @@ def plot_surface(result: CalibrationResult, path: Path) -> Path:
         a.scatter(f[:, 1], f[:, 0], c=sp, s=10, cmap="viridis", edgecolors="k", linewidths=0.3,
                   vmin=float(z.min()), vmax=float(z.max()))
         fig.colorbar(cs, ax=a, label="|A_r| (m/s)")
-        a.set_xlabel("n = f_y^C (N, right)")
-        a.set_ylabel("m = f_x^C (N, forward)")
+        a.set_xlabel(f"n = f_y (N, right; {m.frame} frame)")
+        a.set_ylabel(f"m = f_x (N, forward; {m.frame} frame)")
         a.set_title(title + (" (used)" if title.startswith(m.form) else ""), fontsize=9)
         a.set_aspect("equal")
     fz = np.linspace(float(f[:, 2].min()), float(f[:, 2].max()), 200)

@@ -38,9 +38,11 @@ class SegmentParams:
                 raise ValueError(f"segment parameter {name} must be > 0, got "
                                  f"{getattr(self, name)!r}")
         if self.settle_time_constants < 0:
-            raise ValueError("settle_time_constants must be >= 0")
+            raise ValueError(f"settle_time_constants must be >= 0, got "
+                             f"{self.settle_time_constants!r}")
         if self.max_duration_s is not None and self.max_duration_s < self.min_duration_s:
-            raise ValueError("max_duration_s must be >= min_duration_s")
+            raise ValueError(f"max_duration_s {self.max_duration_s:g} must be >= "
+                             f"min_duration_s ({self.min_duration_s:g})")
 
 
 @dataclass(frozen=True)

@@ -9,9 +9,11 @@ Each ``--log`` pairs with the ``--truth`` after it: a CSV ``time_s,wind_n,wind_e
 windows of WINDOW_S s, estimated together with the map from legs flown in several headings
 and speeds (the plan of ``windd plan-calibration``); a pattern that cannot separate the wind
 from the airspeed (one heading only, no opposite legs, one yaw) is refused (exit 65) with
-what to add. Exit codes: 0 ok, 2 usage, 65 bad
-data (truth columns, coverage, no steady segments, damaged log), 66 missing file, 78 bad
-vehicle file.
+what to add. Points: every usable tick of a dynamic flight (decimated), or one per steady
+hold where a log is a sequence of holds (``--points auto``, the default); the output says
+what each log gave and why anything was dropped. Exit codes: 0 ok, 2 usage, 65 bad data
+(truth columns, coverage, too few points, damaged log), 66 missing file, 78 bad vehicle
+file.
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 
 from windd.evaluation.errors import EX_DATAERR, EX_NOINPUT, InputDataError
 
@@ -38,6 +39,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--report", metavar="DIR", help="write report.txt/json and PNGs here")
     p.add_argument("--form", choices=("auto", "vector", "scalar", "hybrid"), default="auto",
                    help="horizontal form the daemon uses (auto = lower CV error)")
+    p.add_argument("--frame", choices=("body", "heading"), default="body",
+                   help="map frame: body (force and airflow in the body's x-y plane; holds in "
+                        "manoeuvres) or heading (the paper's frame C)")
+    p.add_argument("--load", choices=("auto", "off"), default="auto",
+                   help="whether the map reads the load factor (auto: where the logs span it "
+                        "and cross-validation prefers it)")
+    t = p.add_argument_group("calibration points")
+    t.add_argument("--points", choices=("auto", "steady", "time"), default="auto",
+                   help="time: every usable tick (decimated) of every log; steady: one point "
+                        "per steady hold; auto: steady for logs that are sequences of holds, "
+                        "time for the others")
+    t.add_argument("--decimate", type=float, default=0.25, metavar="S",
+                   help="spacing of time-resolved points (s)")
+    t.add_argument("--cv-block", type=float, default=30.0, metavar="S",
+                   help="length of the stretches of flight cross-validation leaves out (s)")
+    t.add_argument("--max-centres", type=int, default=600, metavar="N",
+                   help="cap on the TPS centres (more points are merged into cell means)")
     g = p.add_argument_group("steady-segment selection")
     g.add_argument("--window", type=float, default=2.0, metavar="S",
                    help="steadiness window (s)")
@@ -55,14 +73,30 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="split longer segments into points of about this length (s)")
     p.add_argument("--no-noise-pass", action="store_true",
                    help="skip the second pass that measures the streaming noise for σ")
-    p.add_argument("--cv", choices=("random", "levels"), default="random",
-                   help="how λ of the horizontal TPS is cross-validated: random 5-fold "
-                        "(default) or leave one speed level out (smoother maps: the points "
-                        "of a level share that stretch of the flight's force drift)")
+    p.add_argument("--cv", choices=("blocks", "random", "levels"), default="blocks",
+                   help="folds of the cross-validation behind λ, the load input, K, J and σ: "
+                        "blocks (contiguous stretches of --cv-block s, the default), random "
+                        "points, or leave one speed level out")
     p.add_argument("--no-align-logs", action="store_true",
                    help="keep each log's own zero-airspeed force (by default every log with "
                         "zero-airspeed points is shifted to their common zero)")
     p.set_defaults(func=run)
+
+
+_FLAGS = {"window_s": "--window", "target_sd_max_m_s": "--target-sd",
+          "yaw_sd_max_deg": "--yaw-sd", "drift_max_m_s": "--drift",
+          "settle_time_constants": "--settle", "min_duration_s": "--min-duration",
+          "max_duration_s": "--max-duration", "decimate_s": "--decimate",
+          "block_s": "--cv-block"}
+"""Parameter names of SegmentParams / PointParams → the flags that set them."""
+
+
+def _flag_error(exc: ValueError) -> str:
+    """A parameter error in the words of the command line."""
+    msg = str(exc)
+    for name, flag in sorted(_FLAGS.items(), key=lambda kv: -len(kv[0])):
+        msg = msg.replace(name, flag)
+    return msg.replace("segment parameter ", "")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
               f"one --truth (a CSV or 'still') per --log", file=sys.stderr)
         return EX_USAGE
     from windd.calib.calibrate import CalibrationOptions, calibrate
+    from windd.calib.points import PointParams
     from windd.calib.segments import SegmentParams
     from windd.config import load_vehicle
     from windd.logs import LogReadError
@@ -80,13 +115,25 @@ def run(args: argparse.Namespace) -> int:
     try:
         seg = SegmentParams(args.window, args.target_sd, args.yaw_sd, args.drift, args.settle,
                             args.min_duration, args.max_duration)
+        pts = PointParams(args.points, args.decimate, args.cv_block)
     except ValueError as exc:
-        print(f"windd calibrate: {exc}", file=sys.stderr)
+        print(f"windd calibrate: {_flag_error(exc)}", file=sys.stderr)
         return EX_USAGE
-    opts = CalibrationOptions(segments=seg, form=args.form, noise_pass=not args.no_noise_pass,
-                              align_logs=not args.no_align_logs, cv=args.cv)
+    if args.max_centres < 20:
+        print(f"windd calibrate: --max-centres must be at least 20, got {args.max_centres}",
+              file=sys.stderr)
+        return EX_USAGE
+    opts = CalibrationOptions(segments=seg, points=pts, form=args.form,
+                              noise_pass=not args.no_noise_pass,
+                              align_logs=not args.no_align_logs, cv=args.cv, frame=args.frame,
+                              load=args.load, max_centres=args.max_centres)
+
+    def progress(msg: str) -> None:
+        print(f"windd calibrate: {msg}", file=sys.stderr, flush=True)
+
     try:
-        result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts)
+        result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts,
+                           progress)
     except FileNotFoundError as exc:
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_NOINPUT
@@ -100,11 +147,14 @@ def run(args: argparse.Namespace) -> int:
         return EX_USAGE
     path = save_model(result.model, args.out)
     m = result.model
+    for lp in result.log_points:
+        print(f"log: {lp.log_path}: {lp.describe()}")
     print(f"wrote {path}: {len(result.points)} points from {len(result.logs)} log(s), form "
           f"{m.form}, λ scalar {m.scalar.smoothing:g} / vector {m.vector.smoothing:g}, "
           f"vertical K={m.vertical.degree} J={len(m.vertical.fh_coeffs)}, CV RMS per axis "
-          f"{m.meta['cv_rms_h_' + m.form]:.3f} m/s (h), {m.meta['cv_rms_v']:.3f} m/s (v)"
-          + (", λ by leave-one-level-out CV" if m.meta.get("cv") == "levels" else ""))
+          f"{m.meta['cv_rms_h_' + m.form]:.3f} m/s (h), {m.meta['cv_rms_v']:.3f} m/s (v), "
+          f"{m.frame} frame, load input {'on' if m.load_scale > 0 else 'off'}, "
+          f"{m.meta.get('cv')} CV over {m.meta.get('cv_folds')} folds")
     if args.report:
         from windd.calib.report import write_report
 
@@ -120,11 +170,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             what = (f"shifted {x:+.3f} {y:+.3f} {z:+.3f} N (x y z, heading frame) to the "
                     f"logs' common zero")
-        print(f"log offset: {Path(w['log']).name}: {what}; {w['zero_points']} zero-airspeed "
-              f"point(s)")
+        print(f"log offset: {w['log']}: {what}; {w['zero_points']} zero-airspeed point(s)")
     for w in result.wind_windows:
         n, e, _ = w["wind_n"]
-        print(f"wind (estimated, unknown-steady): {Path(w['log']).name} {w['t0_s']:.0f}–"
+        print(f"wind (estimated, unknown-steady): {w['log']} {w['t0_s']:.0f}–"
               f"{w['t1_s']:.0f} s: north {n:+.2f} east {e:+.2f} m/s (±{w['se_m_s']:.2f})")
     if result.wind_fit is not None:
         for msg in result.wind_fit.warnings:
@@ -135,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
         for w in result.wind_windows:
             n, e, _ = w["wind_n"]
             course = math.degrees(math.atan2(e, n)) % 360.0
-            print(f"coverage: zero airspeed in {Path(w['log']).name} {w['t0_s']:.0f}–"
+            print(f"coverage: zero airspeed in {w['log']} {w['t0_s']:.0f}–"
                   f"{w['t1_s']:.0f} s: fly a leg on course {course:.0f}° at "
                   f"{math.hypot(n, e):.1f} m/s (downwind at the estimated wind)")
     return 0

@@ -17,8 +17,8 @@ import numpy as np
 from windd import synthetic
 from windd.core.estimator import WindEstimator
 from windd.core.frames import angle_diff_deg, direction_from_deg
+from windd.core.model_fit import fit_wind_model
 from windd.core.telemetry import SampleBatch
-from windd.core.wind_model import fit_wind_model
 
 
 def _flight(seconds: float, rng: np.random.Generator) -> tuple[SampleBatch, np.ndarray]:
