@@ -2,19 +2,23 @@
 
 Offline::
 
-    windd sim tunnel-sweep --out DIR [--seed N] [--flavour ardupilot|px4] [--airframe m300]
+    windd sim tunnel-sweep --out DIR [--seed N] [--flight N] [--flavour ardupilot|px4]
+                           [--airframe m300|small|light] [--controller NAME]
 
-writes DIR/flight.tlog, DIR/truth.csv (and DIR/anemometer.csv outdoors) as fast as it can.
+writes DIR/flight.tlog, DIR/truth.csv (and DIR/anemometer.csv outdoors; DIR/flight.csv and
+DIR/wind_nominal.csv in the motion-capture lab's fan-array scenarios) as fast as it can.
+Every random draw of a flight (wind, turbulence, sensor errors) comes from (seed,
+scenario, flight, controller): ``--flight 1`` is another flight of the same scenario.
 Live::
 
     windd sim outdoor-hover --link tcpin:127.0.0.1:5760 --out DIR [--time-scale X]
 
 serves the vehicle on the link (connect a GCS with ``mavproxy.py --master tcp:...``).
-``windd sim --list`` prints the scenarios. Fault options (``--loss``, ``--latency``,
-``--jitter``, ``--drop T:N``, ``--reboot T``, ``--corrupt``, ``--stop-stream NAME@T[:T2]``,
-``--duplicate``, ``--reorder``) work in both modes. The tlog holds ESC_STATUS in the PX4
-flavour: read it with ``windd.mavlink.dialect.connect(path)`` (pymavlink's bundled
-dialects skip that message).
+``windd sim --list`` prints the scenarios, airframes and controller variants. Fault options
+(``--loss``, ``--latency``, ``--jitter``, ``--drop T:N``, ``--reboot T``, ``--corrupt``,
+``--stop-stream NAME@T[:T2]``, ``--duplicate``, ``--reorder``) work in both modes. The tlog
+holds ESC_STATUS in the PX4 flavour: read it with ``windd.mavlink.dialect.connect(path)``
+(pymavlink's bundled dialects skip that message).
 """
 
 from __future__ import annotations
@@ -42,6 +46,22 @@ def _airframes() -> tuple[str, ...]:
     from windd.sim.airframes import AIRFRAMES
 
     return tuple(AIRFRAMES)
+
+
+def _controllers() -> dict[str, Any]:
+    from windd.sim.controllers import CONTROLLERS
+
+    return CONTROLLERS
+
+
+def _flight(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 0 <= n < 2**32:
+        raise argparse.ArgumentTypeError("expected a flight index 0, 1, 2, ...")
+    return n
 
 
 def _drop(text: str) -> tuple[float, float]:
@@ -91,8 +111,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--out", help="output directory")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--flight", type=_flight, default=0,
+                   help="flight index: another flight of the scenario with the same seed "
+                        "(its own wind draws, turbulence and sensor errors)")
     p.add_argument("--flavour", choices=FLAVOURS, default="ardupilot")
     p.add_argument("--airframe", choices=_airframes(), default="m300")
+    p.add_argument("--controller", choices=tuple(_controllers()), default="baseline",
+                   help="controller variant (see --list)")
     p.add_argument("--link", metavar="URL",
                    help="live mode: pymavlink URL the vehicle serves (tcpin:HOST:PORT) "
                         "or sends on (udpout:HOST:PORT)")
@@ -152,6 +177,12 @@ def _list() -> int:
         where = "outdoor" if getattr(sc, "outdoor", False) else "indoor"
         print(f"{name:<{width}}  {sc.duration_s:7.0f} s  {sc.purpose:<11} {where:<7}  "
               f"{sc.description}")
+    print(f"\nairframes (--airframe): {', '.join(_airframes())}")
+    print("\ncontrollers (--controller):")
+    ctrl = _controllers()
+    width = max(len(n) for n in ctrl)
+    for name, g in ctrl.items():
+        print(f"  {name:<{width}}  {g.description}")
     return EX_OK
 
 
@@ -173,7 +204,8 @@ def run(args: argparse.Namespace) -> int:
         return EX_USAGE
     requests = dict(args.rate or [])
     common = dict(seed=args.seed, flavour=args.flavour, airframe=args.airframe,
-                  faults=faults, truth_hz=args.truth_hz, duration_s=args.duration)
+                  flight=args.flight, controller=args.controller, faults=faults,
+                  truth_hz=args.truth_hz, duration_s=args.duration)
     try:
         if args.link:
             from windd.sim.live import run_live

@@ -6,6 +6,18 @@ thrust curve (to invert thrust into rotor speed). Unmodelled aerodynamics, per-r
 thrust errors and the barrel's pitching moment are absorbed by the integrators. It flies
 on the true state (the simulated autopilot's estimator error only affects what it
 *reports*). The outer loop runs every ``outer_div`` inner steps (inner = physics rate).
+
+Gains and feed-forward terms come from a :class:`~windd.sim.controllers.ControllerGains`
+variant. The adaptive variant adds an online estimate of the residual force in NED,
+
+    f̂ ← f̂ + (dt/τ) (m a − (−u_cmd z_B) − m g₀ e₃ − f̂),
+
+with a the vehicle's acceleration (its velocity differenced at the outer rate), m the
+file mass and u_cmd the collective thrust the controller commanded through the nominal
+curve; −f̂/m is added to the acceleration command (bounded by ADAPTIVE_FORCE_LIMIT_G).
+``thrust_cmd_n`` is the collective thrust the controller commanded at the last step
+(Σ of the per-rotor commands after the mixer's limits, N, through the nominal curve): what
+a controller log records, not what the rotors deliver.
 """
 
 from __future__ import annotations
@@ -15,7 +27,9 @@ import math
 import numpy as np
 
 from windd.sim.airframes import G0, Airframe
+from windd.sim.controllers import ADAPTIVE_FORCE_LIMIT_G, CONTROLLERS, ControllerGains
 from windd.sim.dynamics import QuadDynamics
+from windd.sim.seeding import DEFAULT_CONTROLLER
 from windd.sim.trajectories import Trajectory
 
 MAX_TILT_RAD = math.radians(35.0)
@@ -34,18 +48,21 @@ class Controller:
     per physics step before the step."""
 
     def __init__(self, af: Airframe, dyn: QuadDynamics, traj: Trajectory,
-                 mass_known_kg: float, outer_div: int) -> None:
+                 mass_known_kg: float, outer_div: int,
+                 gains: ControllerGains | None = None) -> None:
         self.af, self.dyn, self.traj = af, dyn, traj
+        self.gains = gains or CONTROLLERS[DEFAULT_CONTROLLER]
+        g = self.gains
         self.m = mass_known_kg
         self.outer_div = max(1, outer_div)
         self.dt_in = dyn.dt
         self.dt_out = dyn.dt * self.outer_div
-        self.kp_pos = (1.2, 1.2, 1.5)
-        self.kp_vel = (2.4, 2.4, 3.5)
-        self.ki_vel = (0.9, 0.9, 1.5)
-        self.k_att = (7.0, 7.0, 2.5)
-        self.k_rate = (20.0, 20.0, 4.0)
-        self.ki_rate = (12.0, 12.0, 1.0)
+        self.kp_pos = g.kp_pos
+        self.kp_vel = g.kp_vel
+        self.ki_vel = g.ki_vel
+        self.k_att = g.k_att
+        self.k_rate = g.k_rate
+        self.ki_rate = g.ki_rate
         self.ir_lim = (3.0, 3.0, 0.5)
         self.kq = af.yaw_moment_m
         self.j = af.inertia
@@ -68,12 +85,43 @@ class Controller:
         self.rd = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
         self.yawrate_ff = 0.0
         self.setpoint = sp
+        self.thrust_cmd_n = self.m * G0
+        self.f_res = [0.0, 0.0, 0.0]  # adaptive residual-force estimate, NED N
+        self._v_prev = (dyn.vn, dyn.ve, dyn.vd)
+
+    def _adapt(self) -> tuple[float, float, float]:
+        """Update the residual-force estimate (adaptive variant); its acceleration
+        feed-forward −f̂/m (NED m/s²)."""
+        d = self.dyn
+        dt = self.dt_out
+        vp = self._v_prev
+        self._v_prev = (d.vn, d.ve, d.vd)
+        tau = self.gains.adaptive_tau_s
+        if tau is None:
+            return 0.0, 0.0, 0.0
+        m, u = self.m, self.thrust_cmd_n
+        r = d.r
+        meas = (m * (d.vn - vp[0]) / dt + u * r[2],
+                m * (d.ve - vp[1]) / dt + u * r[5],
+                m * (d.vd - vp[2]) / dt + u * r[8] - m * G0)
+        k = min(dt / tau, 1.0)
+        f = self.f_res
+        for i in range(3):
+            f[i] += k * (meas[i] - f[i])
+        nrm = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+        lim = ADAPTIVE_FORCE_LIMIT_G * m * G0
+        s = lim / nrm if nrm > lim else 1.0
+        return -f[0] * s / m, -f[1] * s / m, -f[2] * s / m
 
     def _outer(self, t: float) -> None:
         d = self.dyn
         sp = self.traj.setpoint(t)
         self.setpoint = sp
         pn, pe, pdn, vfn, vfe, vfd, afn, afe, afd, yaw_sp, yawrate = sp
+        if not self.gains.accel_ff:
+            afn = afe = afd = 0.0
+        adn, ade, add = self._adapt()
+        afn, afe, afd = afn + adn, afe + ade, afd + add
         kp, kv, ki = self.kp_pos, self.kp_vel, self.ki_vel
         cn = kp[0] * (pn - d.pn)
         ce = kp[1] * (pe - d.pe)
@@ -164,10 +212,13 @@ class Controller:
         cmd = d.omega_cmd
         c0, c1, c2 = self.af.thrust_nominal
         tmin, tmax = self.t_min, self.t_max
+        total = 0.0
         for i, row in enumerate(self.mix):
             ti = row[0] * u + row[1] * tx + row[2] * ty + row[3] * tz
             if ti < tmin:
                 ti = tmin
             elif ti > tmax:
                 ti = tmax
+            total += ti
             cmd[i] = (-c1 + math.sqrt(c1 * c1 - 4 * c2 * (c0 - ti))) / (2 * c2)
+        self.thrust_cmd_n = total

@@ -9,7 +9,8 @@ first, then position; rates first, then attitude) with quaternion renormalisatio
 Descending through its own wake (axial inflow from below at 0.4–1.6 × the hover induced
 velocity v_h) a rotor's thrust fluctuates (vortex-ring onset): the collective thrust is
 multiplied by 1 + σ_vrs·g(v)·n(t), g a bump centred at v = v_h, n(t) unit band-limited
-(~2 Hz) noise precomputed from the physics seed (so it does not depend on sensor reads).
+(~2 Hz) noise precomputed from the flight's "dynamics" random stream (so it does not
+depend on sensor reads).
 
 Everything per step is plain Python floats: at 400 Hz a 2-hour scenario is 2.9 M steps.
 """
@@ -33,10 +34,13 @@ class QuadDynamics:
     VRS_GRID_HZ = 50.0
 
     def __init__(self, af: Airframe, wind: WindField, dt: float,
-                 p0: tuple[float, float, float], yaw0: float, seed: int = 0,
-                 duration_s: float = 0.0) -> None:
+                 p0: tuple[float, float, float], yaw0: float,
+                 seed: np.random.SeedSequence | None = None, duration_s: float = 0.0) -> None:
+        """``seed``: the flight's "dynamics" stream (FlightKey.sequence); None = a fixed
+        stream, for a body flown on its own."""
         self.af = af
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 0x7B5]))
+        rng = np.random.default_rng(seed if seed is not None
+                                    else np.random.SeedSequence([0, 0x7B5]))
         n = int((duration_s + 30.0) * self.VRS_GRID_HZ) + 2
         a = math.exp(-2 * math.pi * 2.0 / self.VRS_GRID_HZ)
         noise = signal.lfilter([math.sqrt(1 - a * a)], [1.0, -a], rng.standard_normal(n))

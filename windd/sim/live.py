@@ -23,6 +23,7 @@ from pymavlink import mavutil
 from windd.mavlink.dialect import connect
 from windd.sim.faults import FaultConfig
 from windd.sim.offline import FlightRunner, FlightSummary, ScriptedCompanion, make_vehicle
+from windd.sim.seeding import DEFAULT_CONTROLLER
 
 MAX_SLEEP_S = 0.005
 
@@ -67,6 +68,8 @@ def run_live(
     seed: int = 0,
     flavour: str = "ardupilot",
     airframe: str = "m300",
+    flight: int = 0,
+    controller: str = DEFAULT_CONTROLLER,
     faults: FaultConfig | None = None,
     time_scale: float = 1.0,
     requests_hz: dict[str, float] | None = None,
@@ -88,7 +91,7 @@ def run_live(
     if time_scale <= 0:
         raise ValueError("time_scale must be > 0")
     if vehicle is None:
-        vehicle = make_vehicle(scenario, airframe, seed)
+        vehicle = make_vehicle(scenario, airframe, seed, flight, controller)
     stop = stop or threading.Event()
     companion = ScriptedCompanion(flavour, requests_hz or {})
     runner = FlightRunner(vehicle, Path(out_dir), flavour, faults, seed, truth_hz,

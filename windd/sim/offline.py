@@ -31,6 +31,7 @@ from windd.mavlink.dialect import encoder
 from windd.mavlink.wind_messages import WindReport
 from windd.sim.autopilot import MAV_CMD_SET_MESSAGE_INTERVAL, Autopilot
 from windd.sim.faults import FaultConfig, FaultyLink
+from windd.sim.seeding import DEFAULT_CONTROLLER
 from windd.sim.streams import ESC_STREAM, MSG_IDS, default_rates_hz
 
 TRUTH_COLUMNS = (
@@ -48,11 +49,13 @@ DEFAULT_REQUESTS_HZ: dict[str, float] = {"HIGHRES_IMU": 100.0}
 """What the scripted companion asks for at start in offline mode (as windd would)."""
 
 
-def make_vehicle(scenario: str, airframe: str, seed: int) -> Any:
+def make_vehicle(scenario: str, airframe: str, seed: int, flight: int = 0,
+                 controller: str = DEFAULT_CONTROLLER) -> Any:
     """The physics helper's SimVehicle for ``scenario`` (imported late: heavy)."""
     from windd.sim.vehicle import SimVehicle
 
-    return SimVehicle(scenario=scenario, airframe=airframe, seed=seed)
+    return SimVehicle(scenario=scenario, airframe=airframe, seed=seed, flight=flight,
+                      controller=controller)
 
 
 def stream_name(name: str, flavour: str) -> str:
@@ -372,6 +375,8 @@ def run_offline(
     seed: int = 0,
     flavour: str = "ardupilot",
     airframe: str = "m300",
+    flight: int = 0,
+    controller: str = DEFAULT_CONTROLLER,
     faults: FaultConfig | None = None,
     requests_hz: dict[str, float] | None = None,
     truth_hz: float = 50.0,
@@ -388,7 +393,7 @@ def run_offline(
         flavour, DEFAULT_REQUESTS_HZ if requests_hz is None else requests_hz
     )
     if vehicle is None:
-        vehicle = make_vehicle(scenario, airframe, seed)
+        vehicle = make_vehicle(scenario, airframe, seed, flight, controller)
     runner = FlightRunner(vehicle, Path(out_dir), flavour, faults, seed, truth_hz,
                           duration_s, epoch_us)
     for msg, frame in companion.messages():

@@ -5,7 +5,8 @@ and quick experiments. All readings are taken at one common rate.
 ``q`` (N, 4) reported attitude, ``accel_b`` (N, 3) IMU, ``gyro_b`` (N, 3), ``pos_n``,
 ``vel_n`` (N, 3) reported, ``rpm`` (N, R) ESC, ``pwm`` (N, R); truth: ``wind_n``, ``ar_n``,
 ``fe_n``, ``drag_n``, ``true_vel_n``, ``true_pos_n``, ``acc_n`` (N, 3), ``true_q`` (N, 4),
-``true_yaw`` (N,), ``thrust_n`` (N,), ``true_rpm`` (N, R), ``setpoint`` (N, 11).
+``true_yaw`` (N,), ``thrust_n`` (N,), ``true_rpm`` (N, R), ``setpoint`` (N, 11); the
+controller's commanded collective thrust ``thrust_cmd_n`` (N,) N.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from windd.sim.seeding import DEFAULT_CONTROLLER
 from windd.sim.vehicle import SimVehicle
 
 
@@ -29,16 +31,17 @@ class Recording:
 
 
 def fly(scenario: str, airframe: str = "m300", seed: int = 0, rate_hz: float = 50.0,
-        physics_hz: float = 400.0, duration_s: float | None = None) -> Recording:
+        physics_hz: float = 400.0, duration_s: float | None = None, *, flight: int = 0,
+        controller: str = DEFAULT_CONTROLLER) -> Recording:
     """Fly ``scenario`` (to its end or for ``duration_s``) sampling every reading at
-    ``rate_hz``."""
-    v = SimVehicle(scenario, airframe, seed, physics_hz)
+    ``rate_hz``; ``flight`` and ``controller`` as :class:`SimVehicle`."""
+    v = SimVehicle(scenario, airframe, seed, physics_hz, flight=flight, controller=controller)
     end = v.duration_s if duration_s is None else min(duration_s, v.duration_s)
     step_us = round(1e6 / rate_hz)
     cols: dict[str, list] = {k: [] for k in (
         "time_us", "t_s", "q", "accel_b", "gyro_b", "pos_n", "vel_n", "rpm", "pwm",
         "wind_n", "ar_n", "fe_n", "drag_n", "true_vel_n", "true_pos_n", "acc_n", "true_q",
-        "true_yaw", "thrust_n", "true_rpm", "setpoint")}
+        "true_yaw", "thrust_n", "true_rpm", "setpoint", "thrust_cmd_n")}
     target = v.time_us
     while v.sim_time_s < end - 1e-9:
         target += step_us
@@ -65,6 +68,7 @@ def fly(scenario: str, airframe: str = "m300", seed: int = 0, rate_hz: float = 5
         cols["thrust_n"].append(tr.thrust_n)
         cols["true_rpm"].append(tr.rpm)
         cols["setpoint"].append(v.setpoint())
+        cols["thrust_cmd_n"].append(v.controller.thrust_cmd_n)
     arrays = {k: np.asarray(x, dtype=np.int64 if k == "time_us" else float)
               for k, x in cols.items()}
     return Recording(v, arrays)

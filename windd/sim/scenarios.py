@@ -3,8 +3,10 @@
 Each :class:`Scenario` has a fixed ``duration_s``, a ``purpose`` ("calibration" —
 training data with known wind — or "validation"), ``outdoor`` (a ground anemometer 6 m
 away, 0.3 Hz, is the wind truth a real test would have) and a ``description`` for
-``windd sim --list``. ``scenario.build(seed)`` gives the wind field spec and trajectory;
-the seed drives gust timing, random legs and (elsewhere) turbulence and sensor noise.
+``windd sim --list``. ``scenario.build(key)`` gives the wind field spec and trajectory of
+one flight; the flight's key (:class:`~windd.sim.seeding.FlightKey`: seed, scenario,
+flight index, controller) drives the wind's direction, speed and gust timing and the
+random legs here, and (elsewhere) turbulence and sensor errors.
 
 Wind-tunnel scenarios: the tunnel blows towards north (+x of NED) with a uniform,
 nearly laminar flow (turbulence intensity 0.5 %); the vehicle holds position and turns.
@@ -21,6 +23,7 @@ import numpy as np
 from windd.calib.pattern import PatternSpec, plan_pattern
 from windd.mission.items import Home, MissionItem, pattern_items
 from windd.sim.mission import mission_builder
+from windd.sim.seeding import FlightKey
 from windd.sim.trajectories import Builder, Trajectory
 from windd.sim.wind_field import Gust, WindSpec
 
@@ -42,6 +45,10 @@ class ScenarioSetup:
     anemometer_p: tuple[float, float, float] | None = None
 
 
+BuildFn = Callable[[np.random.Generator, float], ScenarioSetup]
+"""A scenario's builder: (the flight's "scenario" random stream, duration s) → setup."""
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A named experiment; see the module doc."""
@@ -51,10 +58,14 @@ class Scenario:
     duration_s: float
     outdoor: bool
     purpose: str
-    builder: Callable[[int, float], ScenarioSetup]
+    builder: BuildFn
 
-    def build(self, seed: int = 0) -> ScenarioSetup:
-        return self.builder(seed, self.duration_s)
+    def build(self, key: FlightKey | int = 0) -> ScenarioSetup:
+        """The setup of the flight ``key`` (an int: that seed, flight 0, default
+        controller)."""
+        if not isinstance(key, FlightKey):
+            key = FlightKey(key, self.name)
+        return self.builder(key.rng("scenario"), self.duration_s)
 
 
 def _tunnel_wind(speeds: list[float], t_first: float, block_s: float, ramp_s: float
@@ -73,10 +84,10 @@ def _tunnel_wind(speeds: list[float], t_first: float, block_s: float, ramp_s: fl
 
 
 def _tunnel_sweep(speeds: list[float], yaw_step_deg: float, hold_s: float, ramp_s: float,
-                  settle_s: float = 10.0) -> Callable[[int, float], ScenarioSetup]:
+                  settle_s: float = 10.0) -> BuildFn:
     n_yaw = round(360 / yaw_step_deg)
 
-    def build(seed: int, duration: float) -> ScenarioSetup:
+    def build(rng: np.random.Generator, duration: float) -> ScenarioSetup:
         b = Builder(HOVER_P, 0.0).hold(settle_s)
         for _ in speeds:
             b.hold(ramp_s, 0.0)
@@ -97,14 +108,14 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _validation(seed: int, duration: float) -> ScenarioSetup:
+def _validation(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     speeds = [float(v) for v in range(11)]
     b = Builder(HOVER_P, 30 * D2R).hold(duration)
     return ScenarioSetup(_tunnel_wind(speeds, 10.0, 20.0, 6.0), b.build(), HOVER_P,
                          30 * D2R)
 
 
-def _vertical(seed: int, duration: float) -> ScenarioSetup:
+def _vertical(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -10.0)
     b = Builder(p0, 0.0).hold(10.0).hold(20.0)
     for v in range(1, 6):
@@ -134,15 +145,14 @@ def _anemometer_at(center: tuple[float, float, float], towards_deg: float
             center[1] + ANEMOMETER_DISTANCE_M * math.sin(a), center[2])
 
 
-def _outdoor_hover(seed: int, duration: float) -> ScenarioSetup:
-    rng = np.random.default_rng([seed, 1])
+def _outdoor_hover(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.5, 4.5)), towards)
     b = Builder(HOVER_P, 0.0).hold(duration)
     return ScenarioSetup(wind, b.build(), HOVER_P, 0.0, _anemometer_at(HOVER_P, towards))
 
 
-def _still_hover(seed: int, duration: float) -> ScenarioSetup:
+def _still_hover(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     b = Builder(HOVER_P, 0.0).hold(duration)
     return ScenarioSetup(WindSpec(), b.build(), HOVER_P, 0.0)
 
@@ -152,14 +162,14 @@ TAKEOFF_HOVER_S = 20.0
 bias trim (``windd trim``), as tools/bench_accuracy.py's trimmed rows do."""
 
 
-def _figure8(seed: int, duration: float) -> ScenarioSetup:
+def _figure8(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -1.5)
     b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S).figure8(duration - TAKEOFF_HOVER_S - 8.0, 4.0,
                                                       4.0, 30.0).hold(8.0)
     return ScenarioSetup(WindSpec(), b.build(), p0, 0.0)
 
 
-def _translation(seed: int, duration: float) -> ScenarioSetup:
+def _translation(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -2.0)
     b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S)
     for axis, dist, v, a in ((0, 12.0, 5.0, 3.0), (1, 12.0, 5.0, 3.0), (2, -5.0, 2.5, 2.0)):
@@ -173,8 +183,7 @@ def _translation(seed: int, duration: float) -> ScenarioSetup:
     return ScenarioSetup(WindSpec(), b.build(), p0, 0.0)
 
 
-def _circle(seed: int, duration: float) -> ScenarioSetup:
-    rng = np.random.default_rng([seed, 2])
+def _circle(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.0, 4.0)), towards)
     r = 5.0
@@ -183,8 +192,7 @@ def _circle(seed: int, duration: float) -> ScenarioSetup:
     return ScenarioSetup(wind, b.build(), start, 0.0, _anemometer_at(HOVER_P, towards))
 
 
-def _free(seed: int, duration: float) -> ScenarioSetup:
-    rng = np.random.default_rng([seed, 3])
+def _free(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.5, 4.5)), towards)
     anemo = (0.0, 0.0, -3.0)
@@ -242,12 +250,11 @@ def _pattern_setup(wind: WindSpec, anemometer: bool, spec: PatternSpec | None = 
     return ScenarioSetup(wind, traj, p0, 0.0, anemo)  # type: ignore[arg-type]
 
 
-def _pattern_still(seed: int, duration: float) -> ScenarioSetup:
+def _pattern_still(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     return _pattern_setup(WindSpec(), False)
 
 
-def _pattern_wind_spec(seed: int) -> WindSpec:
-    rng = np.random.default_rng([seed, 4])
+def _pattern_wind_spec(rng: np.random.Generator) -> WindSpec:
     towards = float(rng.uniform(0, 360))
     return WindSpec(knots_t=(0.0,), knots_speed=(4.0,), towards_deg=towards,
                     vertical_mps=-0.05, sigma=(0.35, 0.3, 0.15),
@@ -255,12 +262,12 @@ def _pattern_wind_spec(seed: int) -> WindSpec:
                     shear_alpha=0.14, ref_height_m=20.0)
 
 
-def _pattern_wind(seed: int, duration: float) -> ScenarioSetup:
-    return _pattern_setup(_pattern_wind_spec(seed), True)
+def _pattern_wind(rng: np.random.Generator, duration: float) -> ScenarioSetup:
+    return _pattern_setup(_pattern_wind_spec(rng), True)
 
 
-def _pattern_wind_fast(seed: int, duration: float) -> ScenarioSetup:
-    return _pattern_setup(_pattern_wind_spec(seed), True, FAST_PASS)
+def _pattern_wind_fast(rng: np.random.Generator, duration: float) -> ScenarioSetup:
+    return _pattern_setup(_pattern_wind_spec(rng), True, FAST_PASS)
 
 
 _SWEEP = ([float(v) for v in range(9)], 10.0, 20.0, 8.0)
@@ -322,8 +329,8 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              _pattern_duration(), True, "calibration", _pattern_wind),
     Scenario("pattern-steady-wind-fast",
              "A second pass of the pattern's fast legs only (5-8 m/s, no climbs) in the same "
-             "kind of wind (4 m/s mean, light turbulence); fly it with another --seed than "
-             "pattern-steady-wind for another flight's wind, turbulence and sensor offsets. "
+             "kind of wind (4 m/s mean, light turbulence); a flight of its own: its wind, "
+             "turbulence and sensor offsets are drawn apart from pattern-steady-wind's. "
              "Calibration (wind unknown to the calibrator).",
              _pattern_duration(FAST_PASS), True, "calibration", _pattern_wind_fast),
 )}

@@ -13,8 +13,11 @@
   ESC's resolution (eRPM/100 steps over the pole pairs), held between updates; battery
   voltage and per-ESC current from a simple power model.
 
-Slow error processes are precomputed on a 10 Hz grid from the sensor seed, so they do not
-depend on how often readings are taken; white noise is drawn per reading.
+Slow error processes are precomputed on a 10 Hz grid from the flight's "sensors" random
+stream (:class:`~windd.sim.seeding.FlightKey`), so they do not depend on how often readings
+are taken; white noise is drawn per reading. The IMU unit's fixed offset
+(``accel_bias_unit``) is the airframe's and the same on every flight; everything else is
+drawn per flight.
 """
 
 from __future__ import annotations
@@ -113,12 +116,16 @@ class SensorSuite:
 
     GRID_DT = 0.1
 
-    def __init__(self, af: Airframe, dyn: QuadDynamics, duration_s: float, seed: int) -> None:
+    def __init__(self, af: Airframe, dyn: QuadDynamics, duration_s: float,
+                 seed: np.random.SeedSequence) -> None:
+        """``seed``: the flight's "sensors" stream (FlightKey.sequence("sensors"))."""
         self.af, self.spec, self.dyn = af, af.sensors, dyn
         sp = self.spec
-        ss = np.random.SeedSequence([seed, 0x5E4502])
+        # children as ``seed.spawn(5)`` would give, without mutating the caller's sequence
         slow, self.rng_imu, self.rng_att, self.rng_pos, self.rng_esc = (
-            np.random.default_rng(s) for s in ss.spawn(5))
+            np.random.default_rng(np.random.SeedSequence(seed.entropy,
+                                                         spawn_key=(*seed.spawn_key, i)))
+            for i in range(5))
         n = math.ceil((duration_s + 30.0) / self.GRID_DT) + 2
         self.n_grid = n
         d2r = math.pi / 180

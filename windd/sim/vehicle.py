@@ -18,8 +18,10 @@ import yaml
 
 from windd.sim.airframes import Airframe, get_airframe
 from windd.sim.controller import Controller
+from windd.sim.controllers import ControllerGains, get_controller
 from windd.sim.dynamics import QuadDynamics
 from windd.sim.scenarios import ANEMOMETER_RATE_HZ, SCENARIOS, Scenario
+from windd.sim.seeding import DEFAULT_CONTROLLER, FlightKey
 from windd.sim.sensors import (
     AttitudeReading,
     EscReading,
@@ -85,29 +87,39 @@ class SimVehicle:
 
     def __init__(self, scenario: str = "outdoor-hover", airframe: str = "m300",
                  seed: int = 0, physics_hz: float = 400.0,
-                 wind: WindSpec | None = None) -> None:
+                 wind: WindSpec | None = None, *, flight: int = 0,
+                 controller: str = DEFAULT_CONTROLLER) -> None:
         """``wind`` (optional) replaces the scenario's wind, e.g. to fly a pattern in a
-        wind of one's choosing; everything else stays as the scenario defines it."""
+        wind of one's choosing; everything else stays as the scenario defines it.
+        ``flight``: the flight index (another flight of the same scenario and seed: other
+        wind draws, turbulence and sensor errors); ``controller``: the controller variant
+        (windd.sim.controllers). Every random draw comes from ``key`` = (seed, scenario,
+        flight, controller)."""
         if scenario not in SCENARIOS:
             raise KeyError(f"unknown scenario {scenario!r}; known: {', '.join(SCENARIOS)}")
         self.scenario: Scenario = SCENARIOS[scenario]
+        self.gains: ControllerGains = get_controller(controller)
+        self.key = FlightKey(seed, scenario, flight, controller)
         self.seed = seed
+        self.flight = flight
         self.physics_hz = float(physics_hz)
         self.airframe: Airframe = get_airframe(airframe)
         self.duration_s = self.scenario.duration_s
-        self.setup = self.scenario.build(seed)
+        self.setup = self.scenario.build(self.key)
         if wind is not None:
             self.setup = dataclasses.replace(self.setup, wind=wind)
-        self.wind_field = WindField(self.setup.wind, self.duration_s, seed)
+        self.wind_field = WindField(self.setup.wind, self.duration_s,
+                                    self.key.sequence("wind"))
         self.dt = 1.0 / self.physics_hz
         self.dyn = QuadDynamics(self.airframe, self.wind_field, self.dt,
-                                self.setup.start_p, self.setup.start_yaw, seed,
-                                self.duration_s)
+                                self.setup.start_p, self.setup.start_yaw,
+                                self.key.sequence("dynamics"), self.duration_s)
         self.mass_file_kg = _file_mass(self.airframe)
         self.controller = Controller(self.airframe, self.dyn, self.setup.trajectory,
                                      self.mass_file_kg,
-                                     max(1, round(self.physics_hz / 50.0)))
-        self.sensors = SensorSuite(self.airframe, self.dyn, self.duration_s, seed)
+                                     max(1, round(self.physics_hz / 50.0)), self.gains)
+        self.sensors = SensorSuite(self.airframe, self.dyn, self.duration_s,
+                                   self.key.sequence("sensors"))
         self.boot_time_us = 4_000_000 + (seed % 997) * 1_000
         self._offset_us = self.boot_time_us
         self._anemo_k = -1
@@ -206,7 +218,7 @@ class SimVehicle:
             t_k = k / ANEMOMETER_RATE_HZ
             ts = t_k - 1.0 + np.arange(1, 11) * 0.1
             w = self.wind_field.at_batch(ts, np.array(pos)).mean(axis=0)
-            rng = np.random.default_rng([self.seed, 0xA7E, k])
+            rng = np.random.default_rng([*self.key.entropy("anemometer"), k])
             w[:2] += rng.standard_normal(2) * 0.05
             w[2] = 0.0
             self._anemo = AnemometerReading(self._offset_us + round(t_k * 1e6), w)

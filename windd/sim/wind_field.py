@@ -103,10 +103,14 @@ class WindField:
     DT_GRID = 0.05
     DXI = 0.2
 
-    def __init__(self, spec: WindSpec, duration_s: float, seed: int,
-                 margin_m: float = 400.0) -> None:
+    def __init__(self, spec: WindSpec, duration_s: float,
+                 seed: np.random.SeedSequence | int, margin_m: float = 400.0) -> None:
+        """``seed``: the flight's "wind" stream (FlightKey.sequence("wind")); an int gives a
+        field of its own (tests, analysis)."""
         self.spec = spec
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 0x57111D]))
+        if not isinstance(seed, np.random.SeedSequence):
+            seed = np.random.SeedSequence([seed, 0x57111D])
+        rng = np.random.default_rng(seed)
         n_t = math.ceil((duration_s + 10.0) / self.DT_GRID) + 2
         self.t_grid = np.arange(n_t) * self.DT_GRID
         u = np.interp(self.t_grid, spec.knots_t, spec.knots_speed)
