@@ -250,5 +250,6 @@ def run(args: argparse.Namespace) -> int:
         "realtime_factor": round(summary.realtime_factor, 1), "frames": summary.frames,
         "truth_rows": summary.truth_rows, "anemometer_rows": summary.anemometer_rows,
         "link": summary.link, "companion_wind": summary.companion_wind,
+        "mocap_rows": summary.mocap_rows,
     }))
     return EX_OK

@@ -113,6 +113,9 @@ class Airframe:
     pwm_bend: float
     battery_cells: int
     sensors: SensorSpec = field(default_factory=SensorSpec)
+    mocap_misalign_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Roll, pitch, yaw (deg, Z-Y-X) of the motion-capture marker frame against the body:
+    a marker set is never exactly aligned with the thrust axis. Fixed per airframe."""
 
     @property
     def n_rotors(self) -> int:
@@ -196,6 +199,7 @@ M300 = Airframe(
     pwm_omega_max=0.42,
     pwm_bend=0.12,
     battery_cells=12,
+    mocap_misalign_deg=(0.3, -0.4, 0.6),
 )
 
 SMALL = Airframe(
@@ -236,13 +240,64 @@ SMALL = Airframe(
         rpm_quantum=100.0 / 7.0,
         esc_rate_hz=50.0,
     ),
+    mocap_misalign_deg=(-0.35, 0.25, -0.5),
 )
 
-AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (M300, SMALL)}
+LIGHT = Airframe(
+    # ~2.6 kg lab quadrotor: 0.35 m half-diagonal X frame, 10-inch props on 6S, battery and
+    # flight stack in a central box, motion-capture markers on short posts; no barrel.
+    name="light",
+    vehicle_file=_VEHICLES / "sim-light.yaml",
+    mass_kg=2.63,  # the file says 2.6: markers and their posts went on after weighing
+    inertia=(0.030, 0.033, 0.058),  # four 0.1 kg motors at 0.35 m + a 2 kg central box
+    rotor_xy=_quad_x(0.35),
+    spin=(1, 1, -1, -1),
+    rotor_z=-0.04,
+    rotor_diameter_m=0.254,
+    rpm_max=10500.0,
+    # C_T ≈ 0.11 (static, 10x4.5 prop): T = C_T ρ n² D⁴ ≈ 17.2 N at 10500 RPM; hover Ω ≈ 0.61
+    thrust_nominal=(0.004, 0.25, 17.0),
+    thrust_scale=(0.965, 0.975, 0.96, 0.97),  # installed: the arm under each prop blocks ~3 %
+    thrust_quad_skew=(0.015, -0.01, 0.02, 0.005),
+    yaw_moment_m=0.014,
+    motor_tau_s=0.035,
+    # frontal ≈ 0.04 m² (box, arms, motors, legs) at Cd ≈ 0.9: ≈ 3.2 N at 12 m/s
+    cda_body=0.036,
+    body_4fold=0.13,
+    body_foreaft=-0.07,  # a front camera gimbal: head-on flow (β = π) sees more area
+    body_side=0.05,
+    cda_body_z=0.04,
+    barrel_cd=0.0,
+    barrel_area_m2=0.0,
+    barrel_z=0.0,
+    rotor_drag=0.0055,  # H-force ≈ 1.7 N at 12 m/s and hover thrust
+    k_axial=0.24,
+    k_translift=0.07,
+    pwm_min_us=1000,
+    pwm_max_us=2000,
+    pwm_omega_max=1.0,
+    pwm_bend=0.15,
+    battery_cells=6,
+    sensors=SensorSpec(
+        accel_white=(0.05, 0.05, 0.07),
+        accel_vib=(0.18, 0.20, 0.32),
+        accel_bias_unit=(-0.05, 0.03, 0.06),
+        accel_bias=0.014,
+        tilt_err_const_deg=0.18,
+        vel_white=(0.025, 0.025, 0.035),
+        rpm_white=15.0,
+        rpm_quantum=100.0 / 7.0,
+        esc_rate_hz=50.0,
+    ),
+    mocap_misalign_deg=(0.4, 0.3, -0.7),
+)
+
+AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (M300, SMALL, LIGHT)}
 
 
 def get_airframe(name: str) -> Airframe:
-    """The airframe called ``name`` (``m300`` or ``small``; ``sim-`` prefix accepted)."""
+    """The airframe called ``name`` (``m300``, ``small`` or ``light``; ``sim-`` prefix
+    accepted)."""
     key = name.removeprefix("sim-")
     if key not in AIRFRAMES:
         raise KeyError(f"unknown airframe {name!r}; known: {', '.join(sorted(AIRFRAMES))}")

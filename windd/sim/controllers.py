@@ -50,9 +50,9 @@ CONTROLLERS: dict[str, ControllerGains] = {g.name: g for g in (
         "acceleration feed-forward; the integrators absorb drag and thrust errors"),
     ControllerGains(
         "soft",
-        "a smooth tune (about half the position and velocity gains, a third of the "
-        "integral, softer attitude): lags the path, smooth thrust",
-        kp_pos=(0.6, 0.6, 0.8), kp_vel=(1.4, 1.4, 2.0), ki_vel=(0.3, 0.3, 0.6),
+        "a smooth tune (about 2/3 of the position and velocity gains and of the integral, "
+        "softer attitude): lags the path, smooth thrust",
+        kp_pos=(0.8, 0.8, 1.0), kp_vel=(1.6, 1.6, 2.2), ki_vel=(0.6, 0.6, 0.9),
         k_att=(5.0, 5.0, 2.0)),
     ControllerGains(
         "stiff",
@@ -63,7 +63,8 @@ CONTROLLERS: dict[str, ControllerGains] = {g.name: g for g in (
     ControllerGains(
         "no-ff",
         "baseline gains without the trajectory's acceleration feed-forward: the feedback "
-        "alone produces the manoeuvre's force, so the vehicle lags and undershoots it",
+        "alone produces the manoeuvre's force, so the vehicle lags the path and its "
+        "closed loop overshoots it (about +30 % amplitude at 1-2 rad/s)",
         accel_ff=False),
     ControllerGains(
         "adaptive",

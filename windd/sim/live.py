@@ -129,6 +129,8 @@ def run_live(
             _drop_closed_tcp_client(conn)
             if wall - last_flush > 1.0:
                 runner.truth.flush()
+                if runner.mocap is not None:
+                    runner.mocap.flush()
                 runner.tlog.flush()
                 last_flush = wall
             nxt = runner.next_event_elapsed_us()

@@ -9,7 +9,10 @@ Outputs in ``out_dir``:
   since boot (seconds), the log's time base (so it restarts near 0 after a reboot fault,
   as the log's time_boot_ms does);
 - ``companion_wind.csv`` — every WIND_COV / WIND the autopilot received (live mode);
-- ``anemometer.csv`` — outdoor scenarios: ``time_s,wind_n,wind_e,wind_d`` per new sample.
+- ``anemometer.csv`` — outdoor scenarios: ``time_s,wind_n,wind_e,wind_d`` per new sample;
+- ``flight.csv`` and ``wind_nominal.csv`` — motion-capture lab scenarios (``Scenario.mocap``):
+  the lab's mocap log in windd's CSV schema and the fan's set speed (windd/sim/mocap.py), in
+  the same time base as truth.csv.
 
 :class:`FlightRunner` is the engine shared with the live mode: it advances the vehicle
 from event to event (stream due times, truth samples, fault switches), feeds the
@@ -20,17 +23,17 @@ from __future__ import annotations
 
 import struct
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-import numpy as np
-
 from windd.mavlink.dialect import encoder
 from windd.mavlink.wind_messages import WindReport
 from windd.sim.autopilot import MAV_CMD_SET_MESSAGE_INTERVAL, Autopilot
+from windd.sim.csv_recorder import CsvRecorder
 from windd.sim.faults import FaultConfig, FaultyLink
+from windd.sim.mocap import MocapLog
 from windd.sim.seeding import DEFAULT_CONTROLLER
 from windd.sim.streams import ESC_STREAM, MSG_IDS, default_rates_hz
 
@@ -45,6 +48,8 @@ COMPANION_COLUMNS = (
 DEFAULT_EPOCH_US = 1_767_225_600_000_000
 """Synthetic Unix time of the offline simulation start: 2026-01-01T00:00:00Z."""
 COMPANION_COMPONENT = 191
+NEVER_US = 2**62
+"""A due time that never comes (µs)."""
 DEFAULT_REQUESTS_HZ: dict[str, float] = {"HIGHRES_IMU": 100.0}
 """What the scripted companion asks for at start in offline mode (as windd would)."""
 
@@ -91,34 +96,6 @@ class TlogWriter:
         self._fh.close()
 
 
-class CsvRecorder:
-    """Numeric rows buffered and written with a fixed header (``flush`` appends)."""
-
-    def __init__(self, path: Path, header: str, fmt: str = "%.6f") -> None:
-        self._fh: IO[str] = open(path, "w", encoding="ascii")  # noqa: SIM115
-        self._fh.write(header + "\n")
-        self._rows: list[Iterable[float]] = []
-        self._fmt = fmt
-        self.rows = 0
-
-    def add(self, row: Iterable[float]) -> None:
-        self._rows.append(row)
-        self.rows += 1
-        if len(self._rows) >= 20000:  # keep memory flat on hour-long flights
-            self.flush()
-
-    def flush(self) -> None:
-        if self._rows:
-            np.savetxt(self._fh, np.asarray(self._rows, dtype=float), fmt=self._fmt,
-                       delimiter=",")
-            self._rows.clear()
-        self._fh.flush()
-
-    def close(self) -> None:
-        self.flush()
-        self._fh.close()
-
-
 class CompanionWindRecorder:
     """``companion_wind.csv``: every WIND_COV / WIND the autopilot received."""
 
@@ -154,6 +131,7 @@ class FlightSummary:
     anemometer_rows: int
     link: dict[str, int] = field(default_factory=dict)
     companion_wind: int = 0
+    mocap_rows: int = 0
 
     @property
     def realtime_factor(self) -> float:
@@ -210,6 +188,11 @@ class FlightRunner:
         self.link = FaultyLink(self.faults, seed=seed + 7919)
         self.truth_interval_us = max(1, round(1e6 / truth_hz))
         self._next_truth_us = self._boot_us
+        self.mocap: MocapLog | None = None
+        self._next_mocap_us = NEVER_US
+        if getattr(getattr(vehicle, "scenario", None), "mocap", False):
+            self.mocap = MocapLog(vehicle, self.out_dir)
+            self._next_mocap_us = self._boot_us
         self._fault_events = sorted(self.faults.event_times_us())
         self._wall0 = time.perf_counter()
 
@@ -237,6 +220,8 @@ class FlightRunner:
                 self.autopilot.reboot()
                 self._boot_us = int(self.vehicle.time_us)
                 self._next_truth_us = self._boot_us
+                if self.mocap is not None:
+                    self._next_mocap_us = self._boot_us
             if c.stop_stream is not None:
                 name = stream_name(c.stop_stream, self.flavour)
                 if c.stop_at_s is not None and t == round(c.stop_at_s * 1e6):
@@ -268,7 +253,7 @@ class FlightRunner:
         while not v.done:
             base = self._elapsed_base - self._boot_us  # elapsed = autopilot time + base
             t_target = target - base
-            t = min(streams.next_due_us(), self._next_truth_us)
+            t = min(streams.next_due_us(), self._next_truth_us, self._next_mocap_us)
             if events:
                 t = min(t, events[0] - base)
             if t > t_target:
@@ -286,12 +271,17 @@ class FlightRunner:
                 self._next_truth_us += self.truth_interval_us
                 if self._next_truth_us <= now:
                     self._next_truth_us = now + self.truth_interval_us
+            if self.mocap is not None and now >= self._next_mocap_us:
+                self.mocap.record()
+                self._next_mocap_us += self.mocap.interval_us
+                if self._next_mocap_us <= now:
+                    self._next_mocap_us = now + self.mocap.interval_us
             for f in ap.emit_due():
                 send(f, el)
 
     def next_event_elapsed_us(self) -> int:
         """Elapsed µs of the next thing to happen: a stream due, truth, fault or delivery."""
-        t = min(self.autopilot.next_due_us(), self._next_truth_us)
+        t = min(self.autopilot.next_due_us(), self._next_truth_us, self._next_mocap_us)
         el = t - self._boot_us + self._elapsed_base
         if self._fault_events:
             el = min(el, self._fault_events[0])
@@ -326,7 +316,7 @@ class FlightRunner:
             self.out_dir, self.elapsed_us / 1e6, time.perf_counter() - self._wall0,
             self.tlog.frames, self.truth.rows,
             self.anemometer.rows if self.anemometer else 0, self.link.stats(),
-            self.companion.count,
+            self.companion.count, self.mocap.flight.rows if self.mocap else 0,
         )
 
     def close(self) -> FlightSummary:
@@ -336,6 +326,8 @@ class FlightRunner:
         self.truth.close()
         if self.anemometer is not None:
             self.anemometer.close()
+        if self.mocap is not None:
+            self.mocap.close()
         self.companion.close()
         return s
 

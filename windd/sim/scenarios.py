@@ -10,6 +10,13 @@ random legs here, and (elsewhere) turbulence and sensor errors.
 
 Wind-tunnel scenarios: the tunnel blows towards north (+x of NED) with a uniform,
 nearly laminar flow (turbulence intensity 0.5 %); the vehicle holds position and turns.
+
+Fan-array scenarios (``fig8-fan-*``, the public dynamic protocol of O'Connell et al. 2022,
+*Neural-Fly*): a motion-capture lab with a fan array blowing towards north at a set speed
+of 0, 4.2, 8.5 or 12.1 m/s; the fans spin up during a hover (FAN_SPINUP_S), then the vehicle
+flies a vertical figure eight along the wind axis, x = 1.25 sin t, z = 0.75 sin 2t (m, t in
+s), for FIG8_S s with its nose held into the wind. The log holds the whole flight, pre-roll
+hover included (the figure eight starts at FAN_PREROLL_S).
 """
 
 from __future__ import annotations
@@ -59,6 +66,9 @@ class Scenario:
     outdoor: bool
     purpose: str
     builder: BuildFn
+    mocap: bool = False
+    """A motion-capture lab: the offline run also writes flight.csv (mocap attitude and
+    velocity, commanded thrust) and wind_nominal.csv (the fan's set speed)."""
 
     def build(self, key: FlightKey | int = 0) -> ScenarioSetup:
         """The setup of the flight ``key`` (an int: that seed, flight 0, default
@@ -215,6 +225,53 @@ def _free(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     return ScenarioSetup(wind, b.build(), HOVER_P, 0.0, anemo)
 
 
+FAN_SPEEDS_MPS = (0.0, 4.2, 8.5, 12.1)
+"""The fan array's set speeds of the protocol (m/s)."""
+FAN_PREROLL_S = 10.0
+"""Hover before the figure eight (s): the fans spin up and the controller settles."""
+FAN_SPINUP_S = (0.5, 5.0)
+"""The fans' set speed ramps linearly from 0 to the set speed between these times (s)."""
+FIG8_S = 50.0
+"""Length of the figure eight (s), its 1 s phase ramp-in and ramp-out included."""
+FAN_HOVER_P = (0.0, 0.0, -1.5)
+"""Centre of the figure eight (NED m): 1.5 m above the floor, on the array's axis."""
+
+
+def fan_wind(speed: float) -> WindSpec:
+    """A fan array's flow towards north at set ``speed`` (m/s): spin-up ramp
+    (FAN_SPINUP_S), turbulence intensity 2.5 % along and 2 % across with metre-scale eddies
+    (the fans' wakes), a residual 0.02 m/s of room draught, lateral coherence of 0.6 m
+    (one fan cell), the jet slowing 1.5 %/m downstream and 4 %/m² away from the array's
+    centre height."""
+    return WindSpec(knots_t=(0.0, *FAN_SPINUP_S), knots_speed=(0.0, 0.0, speed),
+                    towards_deg=0.0, sigma=(0.02, 0.02, 0.02),
+                    intensity=(0.025, 0.02, 0.02), lengths_m=(1.0, 0.7, 0.7),
+                    lateral_coherence_m=0.6, lateral_range_m=3.0, u_adv_min=0.5,
+                    ref_height_m=-FAN_HOVER_P[2], decay_per_m=-0.015, core_per_m2=-0.04)
+
+
+def _fig8_fan(speed: float) -> BuildFn:
+    def build(rng: np.random.Generator, duration: float) -> ScenarioSetup:
+        yaw = math.pi  # nose into the wind, towards the fans
+        b = Builder(FAN_HOVER_P, yaw).hold(FAN_PREROLL_S)
+        b.vertical_figure8(FIG8_S, 1.25, 0.75, 1.0, 0.0, ramp=1.0)
+        b.hold(max(duration - b.build().duration, 0.0))
+        return ScenarioSetup(fan_wind(speed), b.build(), FAN_HOVER_P, yaw)
+
+    return build
+
+
+def _fan_scenario(speed: float) -> Scenario:
+    return Scenario(
+        f"fig8-fan-{speed:g}",
+        f"Motion-capture lab, fan array at {speed:g} m/s towards north (2-2.5 % turbulence, "
+        "metre-scale wakes): vertical figure eight x = 1.25 sin t, z = 0.75 sin 2t along "
+        f"the wind axis, nose into the wind, {FIG8_S:g} s after a {FAN_PREROLL_S:g} s "
+        "hover while the fans spin up (Neural-Fly protocol). Writes flight.csv (mocap) "
+        "and wind_nominal.csv. Calibration and validation.",
+        FAN_PREROLL_S + FIG8_S + 3.0, False, "validation", _fig8_fan(speed), mocap=True)
+
+
 PATTERN_HOME = Home(47.397742, 8.545594, 488.0)
 """Home of the simulated calibration pattern (PX4 SITL's default home)."""
 
@@ -333,4 +390,5 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              "turbulence and sensor offsets are drawn apart from pattern-steady-wind's. "
              "Calibration (wind unknown to the calibrator).",
              _pattern_duration(FAST_PASS), True, "calibration", _pattern_wind_fast),
+    *(_fan_scenario(v) for v in FAN_SPEEDS_MPS),
 )}

@@ -4,7 +4,8 @@ yaw, yaw rate) as functions of scenario time, built from chained segments.
 A setpoint is the tuple ``(pn, pe, pd, vn, ve, vd, an, ae, ad, yaw, yaw_rate)`` in NED
 (m, m/s, m/s², rad, rad/s). Segments: hold (with a yaw), straight moves with a trapezoidal
 speed profile (also constant-speed climbs and descents), circles and figure-eights (phase
-rate ramped in and out), each with yaw fixed or along the path ("tangent").
+rate ramped in and out), each with yaw fixed or along the path ("tangent"), and a vertical
+figure eight with the heading held.
 """
 
 from __future__ import annotations
@@ -150,7 +151,39 @@ class Figure8:
                 vn, ve, 0.0, an, ae, 0.0, yaw, yr)
 
 
-Segment = Hold | Move | Circle | Figure8
+@dataclass(frozen=True)
+class VerticalFigure8:
+    """Figure eight in the vertical plane through ``center`` along the horizontal axis
+    ``axis_deg`` (clockwise from north): along = A sin θ, up = B sin 2θ (m), θ̇ =
+    ``omega`` rad/s after a linear ramp-in of ``ramp`` s (and the same ramp-out at the
+    end); heading fixed at ``yaw``. With omega = 1 rad/s, θ is the time in seconds as in
+    the protocol x = 1.25 sin t, z = 0.75 sin 2t (period 2π s)."""
+
+    duration: float
+    center: tuple[float, float, float]
+    a: float
+    b: float
+    omega: float
+    axis_deg: float
+    yaw: float
+    ramp: float = 1.0
+
+    def setpoint(self, tau: float) -> Setpoint:
+        th, thd, thdd = _ramp_phase(tau, self.duration, self.omega, self.ramp)
+        s1, c1 = math.sin(th), math.cos(th)
+        s2, c2 = math.sin(2 * th), math.cos(2 * th)
+        a, b = self.a, self.b
+        x, vx = a * s1, a * c1 * thd
+        ax = a * (-s1 * thd * thd + c1 * thdd)
+        up, vup = b * s2, 2 * b * c2 * thd
+        aup = b * (-4 * s2 * thd * thd + 2 * c2 * thdd)
+        cn, ce = math.cos(math.radians(self.axis_deg)), math.sin(math.radians(self.axis_deg))
+        pn, pe, pd = self.center
+        return (pn + cn * x, pe + ce * x, pd - up, cn * vx, ce * vx, -vup, cn * ax, ce * ax,
+                -aup, self.yaw, 0.0)
+
+
+Segment = Hold | Move | Circle | Figure8 | VerticalFigure8
 
 
 class Trajectory:
@@ -237,6 +270,14 @@ class Builder:
         end = f.setpoint(duration)
         self.p = end[:3]
         self.yaw = end[9]
+        return self
+
+    def vertical_figure8(self, duration: float, a: float, b: float, omega: float,
+                         axis_deg: float, ramp: float = 1.0) -> Builder:
+        """:class:`VerticalFigure8` about the current point, heading held."""
+        f = VerticalFigure8(duration, self.p, a, b, omega, axis_deg, self.yaw, ramp)
+        self.segments.append(f)
+        self.p = f.setpoint(duration)[:3]
         return self
 
     def build(self) -> Trajectory:

@@ -6,7 +6,10 @@ Wind is A_w in NED, m/s, "towards" (DESIGN.md). The field at time t and position
     lateral =             σ_v(t)·ṽ(ξ, y)
     down    = W₀        + σ_w(t)·w̃(ξ, y) + g_w(ξ)
 
-rotated from (along, lateral) into NED by the mean direction ``towards_deg``. Taylor's
+rotated from (along, lateral) into NED by the mean direction ``towards_deg``. A fan
+array's mild non-uniformity multiplies U: (1 + d·a)(1 + c·(h − h_ref)²), with a the
+along-wind coordinate (m, 0 at the origin), d ``decay_per_m`` (a jet slowing downstream)
+and c ``core_per_m2`` (c < 0: fastest at the array's centre height). Taylor's
 frozen-turbulence hypothesis: the unit-variance Dryden fields ũ, ṽ, w̃ are functions of the
 along-wind coordinate ξ = X(t) − p·û, with X(t) = ∫ max(U, u_adv_min) dt the advected
 distance, so a point downwind sees the same eddies later, and the temporal spectrum at a
@@ -48,7 +51,8 @@ class WindSpec:
     speed (s, m/s); ``towards_deg``: direction the air moves to, clockwise from north;
     ``vertical_mps``: mean down component (NED, + = sinking air); ``sigma``: absolute
     turbulence σ (u, v, w) m/s; ``intensity``: extra σ per m/s of mean speed (tunnels);
-    ``lengths_m``: Dryden scales (L_u, L_v, L_w)."""
+    ``lengths_m``: Dryden scales (L_u, L_v, L_w); ``decay_per_m``, ``core_per_m2``: the
+    mean speed's non-uniformity (module doc; 1/m, 1/m²)."""
 
     knots_t: tuple[float, ...] = (0.0,)
     knots_speed: tuple[float, ...] = (0.0,)
@@ -63,6 +67,8 @@ class WindSpec:
     shear_alpha: float = 0.0
     ref_height_m: float = 3.0
     u_adv_min: float = 1.0
+    decay_per_m: float = 0.0
+    core_per_m2: float = 0.0
 
     @property
     def still(self) -> bool:
@@ -152,6 +158,7 @@ class WindField:
         self._nt = n_t
         self._nx = n_x
         self.still = spec.still
+        self.nonuniform = bool(spec.decay_per_m or spec.core_per_m2)
         if self.still:
             self.at = self._at_still  # type: ignore[method-assign]
 
@@ -210,6 +217,9 @@ class WindField:
         if spec.shear_alpha:
             h = -pd if pd < -0.5 else 0.5
             u *= (h / spec.ref_height_m) ** spec.shear_alpha
+        if self.nonuniform:
+            dh = -pd - spec.ref_height_m
+            u *= (1.0 + spec.decay_per_m * along) * (1.0 + spec.core_per_m2 * dh * dh)
         w_al = u + su * tu + gul[j] + g * (gul[j1] - gul[j])
         w_lat = sv * tv
         w_d = spec.vertical_mps + sw * tw + gwl[j] + g * (gwl[j1] - gwl[j])
@@ -242,6 +252,9 @@ class WindField:
         if spec.shear_alpha:
             h = np.where(p[:, 2] < -0.5, -p[:, 2], 0.5)
             u = u * (h / spec.ref_height_m) ** spec.shear_alpha
+        if self.nonuniform:
+            dh = -p[:, 2] - spec.ref_height_m
+            u = u * (1.0 + spec.decay_per_m * along) * (1.0 + spec.core_per_m2 * dh * dh)
         w_al = u + su * tu + np.interp(xi, self.xi_grid, self.gust_u)
         w_lat = sv * tv
         w_d = spec.vertical_mps + sw * tw + np.interp(xi, self.xi_grid, self.gust_w)
