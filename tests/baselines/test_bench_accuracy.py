@@ -50,20 +50,39 @@ def test_lag_matching_helps_in_dynamic_flight(quick: dict) -> None:
         assert on < off, sc
 
 
-# In this quick configuration (tunnel-sweep-short calibration, 2 m/s between speed levels,
-# one seed) windd hybrid TPS (the compared row) loses 2 comparisons: the speed at the 1 m/s
-# tunnel level (between calibrated levels 0 and 2) against the polynomial and tilt
-# baselines (vector TPS: those 2 and the outdoor hover's direction against the polynomial).
-# Issue 5 asks for no loss at all; until then this ratchet keeps the count from growing. The
-# full benchmark (tools/bench_accuracy.py --seeds 5) is the figure of record.
-KNOWN_LOSSES = 2
+# In this quick configuration (tunnel-sweep-short calibration, one seed) every validation
+# flight draws its own sensor errors, so its force offset (IMU turn-on offset, the attitude
+# estimate's level error) is one no calibration has seen: at low airspeed that offset over
+# the drag slope is the wind error (issue 15). windd hybrid TPS (the compared row) loses only
+# figures the offset dominates: there the still-air trim, which removes the offset, cuts
+# windd's own error at least OFFSET_DOMINATED times. Issue 15's in-flight offset learning is
+# to remove these losses too; a loss anywhere else (or on a figure without a trimmed row)
+# fails. The full benchmark (tools/bench_accuracy.py --seeds 5) is the figure of record.
+OFFSET_DOMINATED = 2.0
+
+
+def _figure(results: dict, row: str, figure: str) -> float | None:
+    """Mean of ``figure`` ("scenario/level/metric" or "scenario/metric") in ``row``."""
+    node = results.get(row, {})
+    for part in figure.split("/"):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node[0]
 
 
 @pytest.mark.slow
-def test_windd_loses_no_more_comparisons_than_known(quick: dict) -> None:
-    losses = quick["json"]["windd_losses"]
-    assert len(losses) <= KNOWN_LOSSES, losses
-    assert quick["json"]["windd_losses_by_row"]["windd hybrid TPS"] == losses
+def test_windd_loses_only_where_the_flights_own_offset_dominates(quick: dict) -> None:
+    js = quick["json"]
+    losses = js["windd_losses"]
+    assert js["windd_losses_by_row"]["windd hybrid TPS"] == losses
+    res = js["results"]
+    for loss in losses:
+        figure = loss.split(" vs ")[0]
+        untrimmed = _figure(res, "windd hybrid TPS", figure)
+        trimmed = _figure(res, "windd hybrid TPS, still-air trim", figure)
+        assert untrimmed is not None and trimmed is not None, loss
+        assert trimmed * OFFSET_DOMINATED <= untrimmed, (loss, untrimmed, trimmed)
 
 
 @pytest.mark.slow
