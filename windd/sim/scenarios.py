@@ -3,11 +3,20 @@
 Each :class:`Scenario` has a fixed ``duration_s``, a ``purpose`` ("calibration" —
 training data with known wind — or "validation"), ``outdoor`` (a ground anemometer 6 m
 away, 0.3 Hz, is the wind truth a real test would have) and a ``description`` for
-``windd sim --list``. ``scenario.build(seed)`` gives the wind field spec and trajectory;
-the seed drives gust timing, random legs and (elsewhere) turbulence and sensor noise.
+``windd sim --list``. ``scenario.build(key)`` gives the wind field spec and trajectory of
+one flight; the flight's key (:class:`~windd.sim.seeding.FlightKey`: seed, scenario,
+flight index, controller) drives the wind's direction, speed and gust timing and the
+random legs here, and (elsewhere) turbulence and sensor errors.
 
 Wind-tunnel scenarios: the tunnel blows towards north (+x of NED) with a uniform,
 nearly laminar flow (turbulence intensity 0.5 %); the vehicle holds position and turns.
+
+Fan-array scenarios (``fig8-fan-*``, the public dynamic protocol of O'Connell et al. 2022,
+*Neural-Fly*): a motion-capture lab with a fan array blowing towards north at a set speed
+of 0, 4.2, 8.5 or 12.1 m/s; the fans spin up during a hover (FAN_SPINUP_S), then the vehicle
+flies a vertical figure eight along the wind axis, x = 1.25 sin t, z = 0.75 sin 2t (m, t in
+s), for FIG8_S s with its nose held into the wind. The log holds the whole flight, pre-roll
+hover included (the figure eight starts at FAN_PREROLL_S).
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ import numpy as np
 from windd.calib.pattern import PatternSpec, plan_pattern
 from windd.mission.items import Home, MissionItem, pattern_items
 from windd.sim.mission import mission_builder
+from windd.sim.seeding import FlightKey
 from windd.sim.trajectories import Builder, Trajectory
 from windd.sim.wind_field import Gust, WindSpec
 
@@ -42,6 +52,10 @@ class ScenarioSetup:
     anemometer_p: tuple[float, float, float] | None = None
 
 
+BuildFn = Callable[[np.random.Generator, float], ScenarioSetup]
+"""A scenario's builder: (the flight's "scenario" random stream, duration s) → setup."""
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A named experiment; see the module doc."""
@@ -51,10 +65,17 @@ class Scenario:
     duration_s: float
     outdoor: bool
     purpose: str
-    builder: Callable[[int, float], ScenarioSetup]
+    builder: BuildFn
+    mocap: bool = False
+    """A motion-capture lab: the offline run also writes flight.csv (mocap attitude and
+    velocity, commanded thrust) and wind_nominal.csv (the fan's set speed)."""
 
-    def build(self, seed: int = 0) -> ScenarioSetup:
-        return self.builder(seed, self.duration_s)
+    def build(self, key: FlightKey | int = 0) -> ScenarioSetup:
+        """The setup of the flight ``key`` (an int: that seed, flight 0, default
+        controller)."""
+        if not isinstance(key, FlightKey):
+            key = FlightKey(key, self.name)
+        return self.builder(key.rng("scenario"), self.duration_s)
 
 
 def _tunnel_wind(speeds: list[float], t_first: float, block_s: float, ramp_s: float
@@ -73,10 +94,10 @@ def _tunnel_wind(speeds: list[float], t_first: float, block_s: float, ramp_s: fl
 
 
 def _tunnel_sweep(speeds: list[float], yaw_step_deg: float, hold_s: float, ramp_s: float,
-                  settle_s: float = 10.0) -> Callable[[int, float], ScenarioSetup]:
+                  settle_s: float = 10.0) -> BuildFn:
     n_yaw = round(360 / yaw_step_deg)
 
-    def build(seed: int, duration: float) -> ScenarioSetup:
+    def build(rng: np.random.Generator, duration: float) -> ScenarioSetup:
         b = Builder(HOVER_P, 0.0).hold(settle_s)
         for _ in speeds:
             b.hold(ramp_s, 0.0)
@@ -97,14 +118,14 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _validation(seed: int, duration: float) -> ScenarioSetup:
+def _validation(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     speeds = [float(v) for v in range(11)]
     b = Builder(HOVER_P, 30 * D2R).hold(duration)
     return ScenarioSetup(_tunnel_wind(speeds, 10.0, 20.0, 6.0), b.build(), HOVER_P,
                          30 * D2R)
 
 
-def _vertical(seed: int, duration: float) -> ScenarioSetup:
+def _vertical(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -10.0)
     b = Builder(p0, 0.0).hold(10.0).hold(20.0)
     for v in range(1, 6):
@@ -134,15 +155,14 @@ def _anemometer_at(center: tuple[float, float, float], towards_deg: float
             center[1] + ANEMOMETER_DISTANCE_M * math.sin(a), center[2])
 
 
-def _outdoor_hover(seed: int, duration: float) -> ScenarioSetup:
-    rng = np.random.default_rng([seed, 1])
+def _outdoor_hover(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.5, 4.5)), towards)
     b = Builder(HOVER_P, 0.0).hold(duration)
     return ScenarioSetup(wind, b.build(), HOVER_P, 0.0, _anemometer_at(HOVER_P, towards))
 
 
-def _still_hover(seed: int, duration: float) -> ScenarioSetup:
+def _still_hover(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     b = Builder(HOVER_P, 0.0).hold(duration)
     return ScenarioSetup(WindSpec(), b.build(), HOVER_P, 0.0)
 
@@ -152,14 +172,14 @@ TAKEOFF_HOVER_S = 20.0
 bias trim (``windd trim``), as tools/bench_accuracy.py's trimmed rows do."""
 
 
-def _figure8(seed: int, duration: float) -> ScenarioSetup:
+def _figure8(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -1.5)
     b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S).figure8(duration - TAKEOFF_HOVER_S - 8.0, 4.0,
                                                       4.0, 30.0).hold(8.0)
     return ScenarioSetup(WindSpec(), b.build(), p0, 0.0)
 
 
-def _translation(seed: int, duration: float) -> ScenarioSetup:
+def _translation(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -2.0)
     b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S)
     for axis, dist, v, a in ((0, 12.0, 5.0, 3.0), (1, 12.0, 5.0, 3.0), (2, -5.0, 2.5, 2.0)):
@@ -173,8 +193,7 @@ def _translation(seed: int, duration: float) -> ScenarioSetup:
     return ScenarioSetup(WindSpec(), b.build(), p0, 0.0)
 
 
-def _circle(seed: int, duration: float) -> ScenarioSetup:
-    rng = np.random.default_rng([seed, 2])
+def _circle(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.0, 4.0)), towards)
     r = 5.0
@@ -183,8 +202,7 @@ def _circle(seed: int, duration: float) -> ScenarioSetup:
     return ScenarioSetup(wind, b.build(), start, 0.0, _anemometer_at(HOVER_P, towards))
 
 
-def _free(seed: int, duration: float) -> ScenarioSetup:
-    rng = np.random.default_rng([seed, 3])
+def _free(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.5, 4.5)), towards)
     anemo = (0.0, 0.0, -3.0)
@@ -205,6 +223,53 @@ def _free(seed: int, duration: float) -> ScenarioSetup:
             b.hold(float(rng.uniform(3, 10)), yaw=float(rng.uniform(-math.pi, math.pi)))
     b.hold(max(duration - b.build().duration, 1.0))
     return ScenarioSetup(wind, b.build(), HOVER_P, 0.0, anemo)
+
+
+FAN_SPEEDS_MPS = (0.0, 4.2, 8.5, 12.1)
+"""The fan array's set speeds of the protocol (m/s)."""
+FAN_PREROLL_S = 10.0
+"""Hover before the figure eight (s): the fans spin up and the controller settles."""
+FAN_SPINUP_S = (0.5, 5.0)
+"""The fans' set speed ramps linearly from 0 to the set speed between these times (s)."""
+FIG8_S = 50.0
+"""Length of the figure eight (s), its 1 s phase ramp-in and ramp-out included."""
+FAN_HOVER_P = (0.0, 0.0, -1.5)
+"""Centre of the figure eight (NED m): 1.5 m above the floor, on the array's axis."""
+
+
+def fan_wind(speed: float) -> WindSpec:
+    """A fan array's flow towards north at set ``speed`` (m/s): spin-up ramp
+    (FAN_SPINUP_S), turbulence intensity 2.5 % along and 2 % across with metre-scale eddies
+    (the fans' wakes), a residual 0.02 m/s of room draught, lateral coherence of 0.6 m
+    (one fan cell), the jet slowing 1.5 %/m downstream and 4 %/m² away from the array's
+    centre height."""
+    return WindSpec(knots_t=(0.0, *FAN_SPINUP_S), knots_speed=(0.0, 0.0, speed),
+                    towards_deg=0.0, sigma=(0.02, 0.02, 0.02),
+                    intensity=(0.025, 0.02, 0.02), lengths_m=(1.0, 0.7, 0.7),
+                    lateral_coherence_m=0.6, lateral_range_m=3.0, u_adv_min=0.5,
+                    ref_height_m=-FAN_HOVER_P[2], decay_per_m=-0.015, core_per_m2=-0.04)
+
+
+def _fig8_fan(speed: float) -> BuildFn:
+    def build(rng: np.random.Generator, duration: float) -> ScenarioSetup:
+        yaw = math.pi  # nose into the wind, towards the fans
+        b = Builder(FAN_HOVER_P, yaw).hold(FAN_PREROLL_S)
+        b.vertical_figure8(FIG8_S, 1.25, 0.75, 1.0, 0.0, ramp=1.0)
+        b.hold(max(duration - b.build().duration, 0.0))
+        return ScenarioSetup(fan_wind(speed), b.build(), FAN_HOVER_P, yaw)
+
+    return build
+
+
+def _fan_scenario(speed: float) -> Scenario:
+    return Scenario(
+        f"fig8-fan-{speed:g}",
+        f"Motion-capture lab, fan array at {speed:g} m/s towards north (2-2.5 % turbulence, "
+        "metre-scale wakes): vertical figure eight x = 1.25 sin t, z = 0.75 sin 2t along "
+        f"the wind axis, nose into the wind, {FIG8_S:g} s after a {FAN_PREROLL_S:g} s "
+        "hover while the fans spin up (Neural-Fly protocol). Writes flight.csv (mocap) "
+        "and wind_nominal.csv. Calibration and validation.",
+        FAN_PREROLL_S + FIG8_S + 3.0, False, "validation", _fig8_fan(speed), mocap=True)
 
 
 PATTERN_HOME = Home(47.397742, 8.545594, 488.0)
@@ -242,12 +307,11 @@ def _pattern_setup(wind: WindSpec, anemometer: bool, spec: PatternSpec | None = 
     return ScenarioSetup(wind, traj, p0, 0.0, anemo)  # type: ignore[arg-type]
 
 
-def _pattern_still(seed: int, duration: float) -> ScenarioSetup:
+def _pattern_still(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     return _pattern_setup(WindSpec(), False)
 
 
-def _pattern_wind_spec(seed: int) -> WindSpec:
-    rng = np.random.default_rng([seed, 4])
+def _pattern_wind_spec(rng: np.random.Generator) -> WindSpec:
     towards = float(rng.uniform(0, 360))
     return WindSpec(knots_t=(0.0,), knots_speed=(4.0,), towards_deg=towards,
                     vertical_mps=-0.05, sigma=(0.35, 0.3, 0.15),
@@ -255,12 +319,12 @@ def _pattern_wind_spec(seed: int) -> WindSpec:
                     shear_alpha=0.14, ref_height_m=20.0)
 
 
-def _pattern_wind(seed: int, duration: float) -> ScenarioSetup:
-    return _pattern_setup(_pattern_wind_spec(seed), True)
+def _pattern_wind(rng: np.random.Generator, duration: float) -> ScenarioSetup:
+    return _pattern_setup(_pattern_wind_spec(rng), True)
 
 
-def _pattern_wind_fast(seed: int, duration: float) -> ScenarioSetup:
-    return _pattern_setup(_pattern_wind_spec(seed), True, FAST_PASS)
+def _pattern_wind_fast(rng: np.random.Generator, duration: float) -> ScenarioSetup:
+    return _pattern_setup(_pattern_wind_spec(rng), True, FAST_PASS)
 
 
 _SWEEP = ([float(v) for v in range(9)], 10.0, 20.0, 8.0)
@@ -322,8 +386,9 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              _pattern_duration(), True, "calibration", _pattern_wind),
     Scenario("pattern-steady-wind-fast",
              "A second pass of the pattern's fast legs only (5-8 m/s, no climbs) in the same "
-             "kind of wind (4 m/s mean, light turbulence); fly it with another --seed than "
-             "pattern-steady-wind for another flight's wind, turbulence and sensor offsets. "
+             "kind of wind (4 m/s mean, light turbulence); a flight of its own: its wind, "
+             "turbulence and sensor offsets are drawn apart from pattern-steady-wind's. "
              "Calibration (wind unknown to the calibrator).",
              _pattern_duration(FAST_PASS), True, "calibration", _pattern_wind_fast),
+    *(_fan_scenario(v) for v in FAN_SPEEDS_MPS),
 )}
