@@ -12,14 +12,20 @@ streaming ``step(sample)``). Pure: numpy/scipy and windd.core only.
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
+
 from windd.baselines.drag import DragMap, fit_drag
 from windd.baselines.pipeline import BaselineEstimator, HorizontalMap
 from windd.baselines.polynomial import PolynomialMap, fit_polynomial
 from windd.baselines.tilt import TiltMap, fit_tilt
 from windd.baselines.training import Selection, TrainingSet, tick_features, training_set
 from windd.core.estimator import EstimatorParams
+from windd.core.telemetry import SampleBatch
 
 __all__ = [
+    "VARIANTS",
     "BaselineEstimator",
     "DragMap",
     "HorizontalMap",
@@ -29,6 +35,7 @@ __all__ = [
     "TrainingSet",
     "baselines",
     "fit_baselines",
+    "fit_baselines_on_logs",
     "fit_drag",
     "fit_polynomial",
     "fit_tilt",
@@ -63,3 +70,55 @@ def map_from_dict(d: dict) -> HorizontalMap:
                        tuple(d["accel_offset"]), float(d["rho"]),
                        d.get("rmse_m_s2", float("nan")))
     raise ValueError(f"unknown baseline kind {kind!r}")
+
+
+MIN_TRAINING_POINTS = 10
+"""Fewest steady windows the baselines are fitted on."""
+
+
+def fit_baselines_on_logs(params: EstimatorParams,
+                          logs: list[tuple[SampleBatch, np.ndarray]]) -> list[HorizontalMap]:
+    """Every baseline fitted on calibration logs: (aligned samples, true A_r (N, 3) NED per
+    tick) pairs, steady windows of each (:class:`Selection`); [] when they give fewer than
+    :data:`MIN_TRAINING_POINTS` windows. The baselines work in the heading frame."""
+    p = dataclasses.replace(params, frame="heading")
+    sets = [training_set(p, b, ar) for b, ar in logs]
+    ts = TrainingSet.concat(sets) if sets else None
+    if ts is None or len(ts) < MIN_TRAINING_POINTS:
+        return []
+    return fit_baselines(ts)
+
+
+class _Variant:
+    """A baseline map as a replay variant (windd.evaluation.variants protocol)."""
+
+    def __init__(self, name: str, params: EstimatorParams, hmap: HorizontalMap):
+        self.name = name
+        self._est = BaselineEstimator(dataclasses.replace(params, frame="heading"), hmap)
+
+    def run(self, samples: SampleBatch, est_out: object) -> np.ndarray:
+        return self._est.run(samples).wind_n
+
+
+def _variant(kind: str, what: str):
+    def make(ctx):  # ctx: windd.evaluation.variants.VariantContext
+        fitted = (ctx.model.meta.get("baselines", []) if ctx.model is not None else [])
+        for d in fitted:
+            if d.get("kind") == kind:
+                return _Variant(kind, ctx.params, map_from_dict(d))
+        raise KeyError(f"the model has no fitted {kind} baseline (windd calibrate fits the "
+                       f"baselines on the model's own calibration logs and stores them; "
+                       f"recalibrate to get them)")
+
+    make.__doc__ = what
+    return make
+
+
+VARIANTS = {
+    "tilt": _variant("tilt", "quasi-static tilt method (attitude only), fitted at calibration"),
+    "polynomial": _variant("polynomial", "global ridge polynomial force → airspeed (Yu et al. "
+                                         "2024), fitted at calibration"),
+    "drag": _variant("drag", "PX4 EKF2 / ArduPilot EKF3 drag coefficients (BCOEF_X/Y, MCOEF), "
+                             "fitted at calibration"),
+}
+"""Replay variants (``windd replay --variant NAME``) of the baselines stored in the model."""

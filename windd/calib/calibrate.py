@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from windd.baselines import fit_baselines_on_logs
 from windd.calib.coverage import Coverage, coverage_of
 from windd.calib.dataset import LogData, Points, prepare_log, with_wind
 from windd.calib.log_offsets import LogOffsets, align_by_map, align_log_offsets
@@ -77,6 +78,8 @@ class CalibrationOptions:
     prefers it), "off", or a scaling (N per unit load)."""
     max_centres: int = MAX_CENTRES
     """Cap on each TPS's centres (weighted cell means above it)."""
+    baselines: bool = True
+    """Also fit the baselines on the same logs and store them (replay ``--variant``)."""
     align_logs: bool = True
     """Move each log's zero-airspeed force to the logs' common zero before fitting
     (:mod:`windd.calib.log_offsets`)."""
@@ -241,6 +244,11 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
          "steady_share": s.steady_share, "dropped_s": s.dropped_s}
         for d, s in zip(logs, summaries, strict=True)]
     meta["segment_params"] = {k: getattr(o.segments, k) for k in o.segments.__dataclass_fields__}
+    if o.baselines:
+        say("fitting the baselines (tilt, polynomial, drag) on the same logs")
+        maps = fit_baselines_on_logs(vehicle.estimator_params(), [
+            (d.samples, d.truth_wind - np.asarray(d.samples.vel_n, float)) for d in logs])
+        meta["baselines"] = [m.to_dict() for m in maps]
     meta["point_params"] = {k: getattr(o.points, k) for k in o.points.__dataclass_fields__}
     if windows:
         meta["unknown_wind_windows"] = windows

@@ -25,6 +25,10 @@ from windd.core.telemetry import SampleBatch
 from windd.evaluation.run import align_log, estimate, read_vehicle_log
 from windd.evaluation.truth import Truth, load_truth
 
+TRUTH_COVER_MIN = 0.5
+"""A truth covering less than this share of a log's usable ticks is refused (another time
+base, another log); above it the uncovered ticks are dropped and counted."""
+
 
 @dataclass(frozen=True)
 class LogData:
@@ -48,6 +52,8 @@ class LogData:
     segments: list[Segment] = field(default_factory=list)
     params: EstimatorParams | None = None
     load: np.ndarray | None = None
+    accel_derived: bool = False
+    """The log had no accelerometer: its specific force was derived from velocity."""
 
     @property
     def t_s(self) -> np.ndarray:
@@ -112,7 +118,8 @@ def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: Vehicl
     """Read, align, observe and segment one calibration log, with forces in ``frame``.
 
     Raises ``FileNotFoundError``, :class:`windd.logs.LogReadError` or
-    :class:`~windd.evaluation.errors.TruthError` (truth not covering the log).
+    :class:`~windd.evaluation.errors.TruthError` (truth covering less than
+    :data:`TRUTH_COVER_MIN` of the log).
     """
     p = p or SegmentParams()
     tr = truth if isinstance(truth, Truth) else load_truth(truth)
@@ -121,7 +128,7 @@ def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: Vehicl
     params = replace(vehicle.estimator_params(), frame=frame)
     est = estimate(samples, params, None)
     have_force = np.isfinite(est.force_c).all(axis=1)
-    tr.require_cover(samples.time_us[have_force], f"log {log_path}")
+    tr.require_cover(samples.time_us[have_force], f"log {log_path}", TRUTH_COVER_MIN)
     wind = tr.wind_at(samples.time_us)
     yaw = heading_yaw(samples)
     target = lag_matched_targets(samples, params, wind)
@@ -130,7 +137,7 @@ def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: Vehicl
     segs = find_segments(target, yaw, usable, vehicle.filter.rate_hz,
                          settle_seconds(vehicle, p), p)
     return LogData(str(log_path), tr, samples, est, wind, target, yaw, usable, segs, params,
-                   est.load)
+                   est.load, log.accel_derived)
 
 
 def with_wind(d: LogData, wind_n: np.ndarray) -> LogData:

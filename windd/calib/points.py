@@ -72,13 +72,16 @@ class LogPoints:
     used_s: float
     steady_share: float
     dropped_s: dict[str, float]
+    accel_derived: bool = False
 
     def describe(self) -> str:
         """One line for the calibration's output."""
         drops = ", ".join(f"{why} {s:.1f} s" for why, s in self.dropped_s.items() if s > 0)
         return (f"{self.points} point(s) ({self.mode}, {self.used_s:.1f} s used; steady holds "
                 f"{100 * self.steady_share:.0f} % of the usable time)"
-                + (f"; dropped: {drops}" if drops else ""))
+                + (f"; dropped: {drops}" if drops else "")
+                + ("; no accelerometer: acceleration derived from velocity"
+                   if self.accel_derived else ""))
 
 
 def steady_share(d: LogData) -> float:
@@ -151,7 +154,7 @@ def log_points(d: LogData, k: int, mode: str, p: PointParams, rate_hz: float
     pts = Points(f_c, ar_c, f_sd, np.full(n, k, int), t0, t1, yaw, ld, wt,
                  np.full(n, mode), block)
     summary = LogPoints(d.log_path, mode, n, float(used.sum()) / rate_hz, steady_share(d),
-                        _drops(d, used, rate_hz))
+                        _drops(d, used, rate_hz), d.accel_derived)
     return pts, summary
 
 

@@ -8,7 +8,9 @@ Vehicle and model come from the daemon config (``--config``) unless given; the m
 defaults to the vehicle file's ``model``. Writes DIR/estimates.csv (time_s, wind_n, wind_e,
 wind_d, speed_h, dir_from_deg, sigma_h, sigma_v, valid); with ``--truth`` (CSV or
 ``still``) also metrics.json and timeseries/errors/correlation PNGs. ``--variant`` adds
-estimators side by side (windd-scalar, windd-vector, windd-nolag, and the baselines').
+estimators side by side (``--list-variants``: windd's other forms and frames, and the
+baselines — tilt, polynomial, drag — fitted by ``windd calibrate`` on the model's own
+calibration logs).
 ``--bias-trim START:END`` (seconds, the log's time base; repeatable) marks a still-air
 hover as ``windd trim start``/``finish`` would on the running daemon: the trim is checked,
 bounded and applied from the end of the mark on (with ``--config``, by the config's
@@ -35,12 +37,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", help="daemon config file (gives vehicle and model)")
     p.add_argument("--vehicle", help="vehicle YAML file")
     p.add_argument("--model", help="model file (.npz)")
-    p.add_argument("--log", required=True, help="log file (.tlog, .bin, .ulg, .csv)")
+    p.add_argument("--log", help="log file (.tlog, .bin, .ulg, .csv); required unless "
+                                 "--list-variants")
     p.add_argument("--truth", help="truth CSV or 'still'")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", help="output directory; required unless --list-variants")
     p.add_argument("--variant", action="append", default=[], metavar="NAME",
                    help="extra estimator to run side by side (repeatable)")
-    p.add_argument("--list-variants", action="store_true", help="list variants and exit")
+    p.add_argument("--list-variants", action="store_true",
+                   help="list the variants (with what each is) and exit")
     p.add_argument("--horizontal-truth", action="store_true",
                    help="the truth has no measured vertical (e.g. a 2-D anemometer)")
     p.add_argument("--min-dir-speed", type=float, default=0.5, metavar="M_S",
@@ -69,12 +73,17 @@ def resolve_inputs(args: argparse.Namespace) -> tuple[str, str | None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from windd.evaluation.variants import VariantContext, available_variants, make_variants
+    from windd.evaluation.variants import VariantContext, describe_variants, make_variants
 
     if args.list_variants:
-        for name in sorted(available_variants()):
-            print(name)
+        for name, what in sorted(describe_variants().items()):
+            print(f"{name:14s} {what}")
         return 0
+    missing = [f for f, v in (("--log", args.log), ("--out", args.out)) if not v]
+    if missing:
+        print(f"windd replay: {' and '.join(missing)} required (or --list-variants)",
+              file=sys.stderr)
+        return EX_USAGE
     from windd.config import load_vehicle
     from windd.evaluation.progress import Progress
     from windd.evaluation.replay import replay, write_outputs

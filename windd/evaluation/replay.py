@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 
 CSV_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg", "sigma_h",
                "sigma_v", "valid")
-VARIANT_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg")
+VARIANT_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg", "valid")
 
 
 @dataclass
@@ -97,6 +97,9 @@ def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindMo
     timings["estimate_s"] = time.perf_counter() - t2
     res = ReplayResult(log.source, samples, est, timings=timings,
                        trims=[a.as_dict() for a in applied])
+    if log.accel_derived:
+        res.warnings.append(f"{log.source}: no accelerometer in the log; acceleration derived "
+                            f"from velocity, a = Rᵀ(dv/dt − g e₃)")
     for a in applied:
         if not a.result.accepted or a.from_us is None:
             res.warnings.append(f"bias trim {a.mark.start_s:g}:{a.mark.end_s:g} s not applied: "
@@ -159,9 +162,10 @@ def _write_csv(path: Path, cols: Sequence[str], data: np.ndarray, fmts: Sequence
 
 
 def estimates_table(time_us: np.ndarray, wind: np.ndarray) -> np.ndarray:
-    """Columns time_s, wind_n, wind_e, wind_d, speed_h, dir_from_deg (N, 6)."""
+    """Columns time_s, wind_n, wind_e, wind_d, speed_h, dir_from_deg (N, 6); the direction
+    needs only the horizontal wind (the baselines give no vertical)."""
     w = np.asarray(wind, float)
-    ok = np.isfinite(w).all(axis=1)
+    ok = np.isfinite(w[:, :2]).all(axis=1)
     d = np.full(len(w), np.nan)
     d[ok] = direction_from_deg_batch(w[ok, 0], w[ok, 1])
     return np.column_stack([np.asarray(time_us) / 1e6, w, np.hypot(w[:, 0], w[:, 1]), d])
@@ -184,8 +188,9 @@ def write_outputs(res: ReplayResult, out_dir: str | Path, plots: bool = True,
     paths = [write_estimates_csv(out / "estimates.csv", res.estimates)]
     for name, w in res.variants.items():
         p = out / f"estimates_{name}.csv"
-        _write_csv(p, VARIANT_COLUMNS, estimates_table(res.estimates.time_us, w),
-                   ["%.6f"] + ["%.5f"] * 4 + ["%.3f"])
+        valid = np.isfinite(w[:, :2]).all(axis=1).astype(int)
+        _write_csv(p, VARIANT_COLUMNS, np.column_stack([estimates_table(
+            res.estimates.time_us, w), valid]), ["%.6f"] + ["%.5f"] * 4 + ["%.3f", "%d"])
         paths.append(p)
     if res.trims:
         p = out / "trims.json"

@@ -72,13 +72,14 @@ class Truth:
         out[~self.covered(ticks_us)] = np.nan
         return out
 
-    def require_cover(self, ticks_us: np.ndarray, what: str) -> None:
-        """Raise :class:`TruthError` unless every tick of ``what`` (a log name) is covered."""
+    def require_cover(self, ticks_us: np.ndarray, what: str, min_share: float = 1.0) -> None:
+        """Raise :class:`TruthError` unless at least ``min_share`` of the ticks of ``what``
+        (a log name) are covered (1: every tick)."""
         ticks_us = np.asarray(ticks_us, np.int64)
         if len(ticks_us) == 0 or self.still:
             return
         ok = self.covered(ticks_us)
-        if ok.all():
+        if ok.all() or (min_share < 1.0 and ok.mean() >= min_share):
             return
         a, b = self.span_s()
         raise TruthError(

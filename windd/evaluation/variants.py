@@ -71,16 +71,28 @@ class WinddVariant:
 
 def _builtin() -> dict[str, VariantFactory]:
     def form(f: str) -> VariantFactory:
-        return lambda c: WinddVariant(f"windd-{f}", dataclasses.replace(c.params, form=f),
-                                      c.model)
+        def make(c: VariantContext) -> EstimatorVariant:
+            return WinddVariant(f"windd-{f}", dataclasses.replace(c.params, form=f), c.model)
 
-    return {
-        "windd-vector": form("vector"),
-        "windd-scalar": form("scalar"),
-        "windd-hybrid": form("hybrid"),
-        "windd-nolag": lambda c: WinddVariant(
-            "windd-nolag", dataclasses.replace(c.params, lag_matching=False), c.model),
-    }
+        make.__doc__ = f"windd with the {f} horizontal form of the same model"
+        return make
+
+    def nolag(c: VariantContext) -> EstimatorVariant:
+        """windd without lag matching (the paper's triangle: filtered A_r + present v)"""
+        return WinddVariant("windd-nolag", dataclasses.replace(c.params, lag_matching=False),
+                            c.model)
+
+    return {"windd-vector": form("vector"), "windd-scalar": form("scalar"),
+            "windd-hybrid": form("hybrid"), "windd-nolag": nolag}
+
+
+def describe_variants() -> dict[str, str]:
+    """Every known variant with one line on what it is (its factory's docstring)."""
+    out = {}
+    for name, f in available_variants().items():
+        doc = (getattr(f, "__doc__", None) or "").strip().splitlines()
+        out[name] = doc[0] if doc else ""
+    return out
 
 
 def available_variants() -> dict[str, VariantFactory]:
