@@ -688,7 +688,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-patterns", action="store_true",
                     help="skip the calibrations without a tunnel (pattern rows; --quick "
                          "skips them too)")
+    ap.add_argument("--only", choices=("fig8",),
+                    help="fig8: only the public dynamic protocol (tools/bench_fig8.py: fan "
+                         "figure eights, three airframes, 3 seeds unless --seeds)")
+    ap.add_argument("--no-fig8", action="store_true",
+                    help="skip the figure-eight protocol (its keys: tools/bench_fig8.py)")
     args = ap.parse_args(argv)
+    if args.only == "fig8":
+        import bench_fig8
+
+        return bench_fig8.main(["--seeds", str(min(args.seeds, 3) if args.seeds else 3),
+                                "--jobs", str(args.jobs)]
+                               + (["--work", str(Path(args.work) / "fig8")] if args.work
+                                  else []))
     scenarios = args.scenarios.split(",") if args.scenarios else list(VALIDATION)
     unknown = set(scenarios) - set(VALIDATION)
     if unknown:
@@ -792,7 +804,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{row}, trimmed where the flight starts in still air: worst ratio "
               f"{r['worst_ratio']:.2f} ({r['worst']}), allowed {r['allowed']:.2f}: "
               f"{'within' if r['within'] else 'NOT within'}")
+    fig8: dict = {}
+    if not (args.quick or args.no_fig8):
+        import bench_fig8
+
+        fig8 = bench_fig8.run(seeds=min(len(seeds), 3), jobs=args.jobs, work=work / "fig8")
+        print(bench_fig8.render(fig8["results"]))
     print(json.dumps(_clean({
+        **{k: v for k, v in fig8.items() if k.startswith("fig8_")},
         "seeds": seeds, "quick": args.quick, "scenarios": scenarios, "calibration": list(cal),
         "windd_path": cals[seeds[0]]["windd_path"],
         "training_points": [cals[s]["points"] for s in seeds],

@@ -30,7 +30,6 @@ import os
 import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +41,7 @@ from fig8_reference import Reference, Vehicle
 from pool_guard import worker_dies_with_parent
 
 from windd.calib.calibrate import CalibrationOptions, calibrate
+from windd.cli import single_blas_thread
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.estimator import WindEstimator
 from windd.evaluation.run import align_log, read_vehicle_log
@@ -80,8 +80,17 @@ def fly(job: tuple[str, int, str, str, str]) -> str:
     return out
 
 
+MOCAP_UNCERTAINTY = ["uncertainty:", "  accel_repeat_m_s2: 0.0", "  level_error_deg: 0.03",
+                     "  level_wander_deg: 0.02"]
+"""What a motion-capture lab's vehicle file says of its force offset: no accelerometer (the
+acceleration comes from the markers' velocity) and an attitude from a rigid marker set,
+whose misalignment with the thrust axis is the same on every flight (the calibration
+learns it) and does not wander."""
+
+
 def mocap_vehicle(airframe: str, work: Path) -> Path:
-    """The airframe's vehicle file with the lab's thrust source: the commanded thrust (N)."""
+    """The airframe's vehicle file as the lab writes it: thrust from the commanded thrust
+    (N), the offset uncertainty of :data:`MOCAP_UNCERTAINTY`."""
     text = (VEHICLES / f"sim-{airframe}.yaml").read_text()
     lines, skip = [], False
     for line in text.splitlines():
@@ -94,7 +103,8 @@ def mocap_vehicle(airframe: str, work: Path) -> Path:
         skip = False
         lines.append(line)
     out = work / f"vehicle-{airframe}-mocap.yaml"
-    out.write_text("\n".join(lines) + "\n")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines + MOCAP_UNCERTAINTY) + "\n")
     return out
 
 
@@ -134,6 +144,14 @@ def _ref_errors(ref: Reference, vehicle: VehicleConfig, dirs: list[Path]) -> np.
     return np.concatenate(out)
 
 
+def horizontal_coverage(err: np.ndarray, sigma_h: np.ndarray) -> tuple[float, float]:
+    """Shares of horizontal errors (M, 2) within ±1σ and ±2σ: |e_h| ≤ k √2 σ_h, σ_h being
+    per axis (E|e_h|² = 2σ_h²). Robust to anisotropy: errors all along one axis are
+    covered 68 % / 95 % as a 1-D Gaussian is; isotropic ones 63 % / 98 %."""
+    r = np.hypot(err[:, 0], err[:, 1]) / (math.sqrt(2.0) * sigma_h)
+    return float((r <= 1.0).mean()), float((r <= 2.0).mean())
+
+
 def _rmse(err: np.ndarray) -> float:
     return float(math.sqrt(np.mean((err**2).sum(axis=1)))) if len(err) else math.nan
 
@@ -165,9 +183,7 @@ def case(airframe: str, seed: int, work: str) -> dict:
             if name == "p1":
                 e = np.concatenate([x["err"] for x in per.values()])
                 s = np.concatenate([x["sigma"] for x in per.values()])
-                a = np.abs(e) / s[:, None]
-                res["sigma_cover_1"] = float((a <= 1.0).mean())
-                res["sigma_cover_2"] = float((a <= 2.0).mean())
+                res["sigma_cover_1"], res["sigma_cover_2"] = horizontal_coverage(e, s)
                 res["p1_model"] = {"frame": model.frame, "load_scale": model.load_scale,
                                    "lambda": model.vector.smoothing,
                                    "points": int(model.meta["n_points"])}
@@ -267,22 +283,32 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown airframes {sorted(set(airframes) - set(AIRFRAMES))}")
     tmp = None if args.work else tempfile.TemporaryDirectory(prefix="bench_fig8_")
     work = Path(args.work or tmp.name)  # type: ignore[union-attr]
-    seeds = list(range(args.seeds))
-    jobs = [(af, s, sp, c, str(flight_dir(work, af, s, sp, c)))
-            for af in airframes for s in seeds for sp in SPEEDS for c in CONTROLLERS]
-    with ProcessPoolExecutor(args.jobs, initializer=worker_dies_with_parent) as pool:
-        list(pool.map(fly, jobs, chunksize=4))
-        futs = {(af, s): pool.submit(case, af, s, str(work)) for af in airframes for s in seeds}
-        results = {af: [futs[(af, s)].result() for s in seeds] for af in airframes}
-    agg = aggregate(results)
-    print(f"windd figure-eight benchmark: {len(seeds)} seed(s), airframes "
+    out = run(args.seeds, args.jobs, work, airframes)
+    print(f"windd figure-eight benchmark: {args.seeds} seed(s), airframes "
           f"{', '.join(airframes)}; P1 calibrates on {', '.join(CAL_CONTROLLERS)}\n")
-    print(render(agg))
-    print(json.dumps({**figures(agg), "seeds": seeds, "airframes": airframes,
-                      "results": agg, "per_seed": results}, default=_json))
+    print(render(out["results"]))
+    print(json.dumps(out, default=_json))
     if tmp is not None:
         tmp.cleanup()
     return 0
+
+
+def run(seeds: int, jobs: int, work: Path, airframes: tuple[str, ...] | list[str] = AIRFRAMES
+        ) -> dict:
+    """Fly (what is missing in ``work``), calibrate and score; the figures as a dict (the
+    issue's keys first, then ``results`` and ``per_seed``)."""
+    single_blas_thread()
+    seed_list = list(range(seeds))
+    flights = [(af, s, sp, c, str(flight_dir(work, af, s, sp, c)))
+               for af in airframes for s in seed_list for sp in SPEEDS for c in CONTROLLERS]
+    with ProcessPoolExecutor(jobs, initializer=worker_dies_with_parent) as pool:
+        list(pool.map(fly, flights, chunksize=4))
+        futs = {(af, s): pool.submit(case, af, s, str(work))
+                for af in airframes for s in seed_list}
+        results = {af: [futs[(af, s)].result() for s in seed_list] for af in airframes}
+    agg = aggregate(results)
+    return {**figures(agg), "seeds": seed_list, "airframes": list(airframes), "results": agg,
+            "per_seed": results}
 
 
 def _json(o: object) -> object:

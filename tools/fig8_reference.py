@@ -5,7 +5,7 @@ external force f_e = R (m a + u_f e₃) (heading frame C, the measured yaw), a v
 (m, n) → (A_r,x, A_r,y) fitted on every ``step_s`` sample of the calibration logs, whose
 target is the true airflow passed through the observer's own first-order response, and the
 wind A_r + F(v) with the velocity through the same response (lag matching). λ by
-leave-one-flight-out cross-validation. No input warp, no load input, no body frame, no
+cross-validation over folds of whole flights. No input warp, no load input, no body frame, no
 dynamic filter, no σ.
 
 Everything here uses windd's public pieces only where they are plain numerics
@@ -25,8 +25,10 @@ from windd.core.observer import first_order_batch, measured_force_batch, observe
 from windd.core.telemetry import SampleBatch
 from windd.core.thrust import ThrustModel
 
-LAMBDAS = tuple(float(x) for x in np.logspace(-4, 2, 13))
+LAMBDAS = tuple(float(x) for x in np.logspace(-3, 2, 6))
 STEP_S = 0.2
+FOLDS = 4
+"""λ by cross-validation over this many folds of whole flights."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,8 @@ class Reference:
         self.smoothing = math.nan
 
     def fit(self, logs: list[tuple[SampleBatch, np.ndarray]], skip_s: float = 3.0) -> None:
-        """Fit on (samples, true wind (N, 3)) pairs; λ by leave-one-flight-out CV."""
+        """Fit on (samples, true wind (N, 3)) pairs; λ by CV over :data:`FOLDS` folds of
+        whole flights."""
         xs, ys, gs = [], [], []
         step = max(1, round(STEP_S / self.v.dt_s))
         for k, (b, wind) in enumerate(logs):
@@ -109,8 +112,8 @@ class Reference:
         best = (math.inf, LAMBDAS[0])
         for lam in LAMBDAS:
             sq = 0.0
-            for k in np.unique(g):
-                tr, te = g != k, g == k
+            for k in range(FOLDS):
+                tr, te = g % FOLDS != k, g % FOLDS == k
                 m = RBFInterpolator(x[tr], y[tr], kernel="thin_plate_spline", smoothing=lam)
                 sq += float(((m(x[te]) - y[te]) ** 2).sum())
             best = min(best, (sq, lam))

@@ -24,6 +24,7 @@ SUBCOMMAND_MODULES: tuple[str, ...] = (
     "windd.commands.replay",
     "windd.commands.overlay",
     "windd.commands.plan_calibration",
+    "windd.commands.plan_trim",
     "windd.commands.trim",
 )
 
@@ -33,6 +34,15 @@ EX_DATAERR = 65
 EX_NOINPUT = 66
 EX_SOFTWARE = 70
 EX_CONFIG = 78
+
+
+def single_blas_thread() -> None:
+    """One BLAS thread, even when NumPy was imported before windd (see windd/__init__)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # the environment variables set in windd/__init__ still apply
+        return
+    threadpool_limits(1, user_api="blas")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``windd`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    single_blas_thread()
     parser = build_parser()
     args = parser.parse_args(list(argv) if argv is not None else None)
     func = getattr(args, "func", None)

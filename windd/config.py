@@ -18,6 +18,7 @@ import yaml
 from windd.core.dynamic_filter import FilterSchedule
 from windd.core.estimator import EstimatorParams
 from windd.core.observer import G0
+from windd.core.offset import OffsetParams
 from windd.core.thrust import DirectThrust, PwmThrust, RpmThrust, ThrustModel
 from windd.schema import ConfigError, load
 
@@ -129,12 +130,47 @@ class UncertaintyConfig:
     turn-on offset and temperature drift; thrust-curve drift with air density). A model
     learns its calibration flight's offset; ``accel_repeat_m_s2`` (m/s² per axis, default
     0.015 ≈ 1.5 mg, a calibrated, warmed-up MEMS IMU) and ``thrust_repeat`` (fraction of the
-    hover thrust, default 0.005) say how much another flight's may differ. They widen σ where
-    the map is steep (low airspeed); they do not change the estimate.
+    hover thrust, default 0.005) and ``level_error_deg`` say how much another flight's may
+    differ. They widen σ where the map is steep (low airspeed) and are the in-flight offset
+    filter's prior; they do not change the estimate.
     """
 
     accel_repeat_m_s2: float = field(default=0.015, metadata={"min": 0, "max": 5})
     thrust_repeat: float = field(default=0.005, metadata={"min": 0, "max": 0.5})
+    level_error_deg: float = field(default=0.2, metadata={"min": 0, "max": 5})
+    """Flight-to-flight repeatability of the attitude estimate's level (deg): a tilt error
+    θ puts m g sin θ into the horizontal force (0.2° on a 6.5 kg vehicle: 0.22 N)."""
+    level_wander_deg: float = field(default=0.15, metadata={"min": 0, "max": 5})
+    """SD of the level error's slow wander within a flight (deg)."""
+    level_wander_tau_s: float = field(default=30.0, metadata={"gt": 0, "max": 3600})
+    """Its time constant (s)."""
+
+
+@dataclass(frozen=True)
+class OffsetLearningConfig:
+    """The in-flight force-offset filter (:mod:`windd.core.offset`): learns the flight's
+    body-fixed force offset from heading changes (turns, circles, a 360° yaw), in wind.
+    Off by default; the prior is the ``uncertainty`` section's repeatability."""
+
+    enabled: bool = False
+    update_every_s: float = field(default=0.5, metadata={"gt": 0, "max": 10})
+    wind_walk_m_s: float = field(default=0.15, metadata={"gt": 0, "max": 10})
+    """How fast the wind may change, m/s per √s (turbulence: about σ·√(2/T))."""
+    offset_walk_n: float = field(default=0.001, metadata={"min": 0, "max": 1})
+    """How fast the offset may drift, N per √s."""
+    bound_n: float = field(default=0.6, metadata={"gt": 0, "max": 50})
+    """Largest offset per axis (N)."""
+    heading_window_s: float = field(default=60.0, metadata={"gt": 0, "max": 3600})
+    min_heading_spread: float = field(default=0.5, metadata={"min": 0, "max": 1})
+    """Heading spread 1 − |mean e^{iψ}| over the window from which the offset is learnt."""
+
+    def params(self, prior_sd_n: tuple[float, float, float],
+               wander_sd_n: tuple[float, float], wander_tau_s: float) -> OffsetParams:
+        return OffsetParams(self.enabled, self.update_every_s, self.wind_walk_m_s,
+                            self.offset_walk_n, prior_sd_n[:2], wander_sd_n, wander_tau_s,
+                            prior_sd_z_n=prior_sd_n[2], bound_n=self.bound_n,
+                            heading_window_s=self.heading_window_s,
+                            min_heading_spread=self.min_heading_spread)
 
 
 @dataclass(frozen=True)
@@ -148,6 +184,7 @@ class VehicleConfig:
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    offset_learning: OffsetLearningConfig = field(default_factory=OffsetLearningConfig)
     model: str | None = field(default=None, metadata={"doc": "a path to a model file"})
     source: str = field(default="", metadata={"internal": True})
     """The file it was loaded from (set by the loader, not a YAML key)."""
@@ -174,9 +211,16 @@ class VehicleConfig:
     @property
     def force_bias_sd_n(self) -> tuple[float, float, float]:
         """Flight-to-flight SD (N) of the observer's force offset per NED axis."""
-        a = self.uncertainty.accel_repeat_m_s2 * self.mass_kg
-        z = math.hypot(a, self.uncertainty.thrust_repeat * self.mass_kg * G0)
+        u = self.uncertainty
+        acc = u.accel_repeat_m_s2 * self.mass_kg
+        a = math.hypot(acc, self.mass_kg * G0 * math.sin(math.radians(u.level_error_deg)))
+        z = math.hypot(acc, u.thrust_repeat * self.mass_kg * G0)
         return (a, a, z)
+
+    @property
+    def wander_sd_n(self) -> float:
+        """SD (N) of the horizontal force offset's wander within a flight."""
+        return self.mass_kg * G0 * math.sin(math.radians(self.uncertainty.level_wander_deg))
 
     def estimator_params(self) -> EstimatorParams:
         """The core estimator's parameters."""
@@ -192,6 +236,9 @@ class VehicleConfig:
             max_gap_s=f.max_gap_s,
             warmup_s=f.warmup_s,
             horizontal_input=self.observer.horizontal_input,
+            offset=self.offset_learning.params(
+                self.force_bias_sd_n, (self.wander_sd_n,) * 2,
+                self.uncertainty.level_wander_tau_s),
         )
 
     def model_path(self) -> Path | None:

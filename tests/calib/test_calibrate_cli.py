@@ -50,7 +50,8 @@ def test_calibrate_writes_the_model_the_daemon_loads(logs, tmp_path, capsys) -> 
         np.testing.assert_array_equal(a1[k], a2[k])
     assert json.dumps(m1, sort_keys=True) == json.dumps(m2, sort_keys=True)
     # It has the noise pass's tables, and the points of 5 speeds × 8 headings + vertical.
-    assert model.table.noise_h is not None and model.table.noise_v is not None
+    assert model.meta["sigma_source"] == "held-out estimates"
+    assert model.meta["held_out"]["ticks"] > 1000
     assert len(model.table.f_c) >= 5 * 8
     assert model.meta["calibration_logs"][1]["truth"] == "still"
     # Same estimates as the model that came out of the fit (loaded model used by the daemon).

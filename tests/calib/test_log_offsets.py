@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from tests.evaluation import synth
-from windd.calib.bias_trim import zero_airspeed_force
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.calib.log_offsets import align_by_map, align_log_offsets
 from windd.cli import main
 from windd.config import load_vehicle
 from windd.core.telemetry import SampleBatch
 from windd.core.tps import TpsMap
+from windd.core.trim import zero_airspeed_force
 from windd.model_file import load_model
 
 

@@ -1,7 +1,8 @@
 """calibrate → replay on the simulated vehicle, through real .tlog files.
 
 Calibration: tunnel-sweep-short (0/2/4/6/8 m/s, yaw every 45°) + vertical-sweep (climbs and
-descents 1–5 m/s, still air). Validation: the first 150 s of tunnel-validation (0–5 m/s at a
+descents 1–5 m/s, still air). Validation: the first 150 s after the opening turn of
+tunnel-validation (0–5 m/s at a
 fixed 30° heading, which is not one of the calibration headings).
 
 Tolerances (stated, and why):
@@ -27,13 +28,15 @@ from windd.cli import main
 from windd.config import load_vehicle
 from windd.evaluation.run import estimate
 from windd.model_file import load_model
+from windd.sim.scenarios import ROTATION_END_S
 
 
 @pytest.fixture(scope="module")
 def flights(tmp_path_factory):
     d = tmp_path_factory.mktemp("sim")
     for name, extra in (("tunnel-sweep-short", []), ("vertical-sweep", []),
-                        ("tunnel-validation", ["--duration", "150"])):
+                        ("tunnel-validation", ["--duration",
+                                               str(ROTATION_END_S + 150.0)])):
         assert main(["sim", name, "--out", str(d / name), "--seed", "3", *extra]) == 0
     model = d / "model.npz"
     assert main(["calibrate", "--vehicle", str(VEHICLE),

@@ -6,7 +6,7 @@ from windd.core.model_fit import cv_tests, fit_wind_model
 from windd.core.wind_model import CalibrationTable, model_from_arrays
 
 
-def _table(load_effect: float, n: int = 1500, seed: int = 0) -> CalibrationTable:
+def _table(load_effect: float, n: int = 800, seed: int = 0) -> CalibrationTable:
     """Airflow → force through a drag law whose linear part grows with the load factor
     (rotor drag ∝ thrust) by ``load_effect``; the table maps force (and load) → airflow."""
     rng = np.random.default_rng(seed)

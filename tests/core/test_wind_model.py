@@ -137,12 +137,10 @@ def test_hybrid_single_point_equals_batch_and_version_1_models_still_load() -> N
         model_from_arrays(arrays, {**meta, "schema_version": 4})
 
 
-def test_levels_cv_leaves_whole_levels_out_and_is_kept_through_a_trim() -> None:
+def test_levels_cv_leaves_whole_levels_out() -> None:
     """Each speed level carries its own force offset (a calibration flight's drift): random
     folds let the TPS learn it as structure, leave-one-level-out folds see it as the error it
-    is and pick a smoother map; a bias trim refits with the same folds."""
-    from windd.calib.bias_trim import apply_trim
-
+    is and pick a smoother map."""
     rng = np.random.default_rng(3)
     t = synthetic.tunnel_table(yaw_step_deg=15.0, noise=0.01, seed=2)
     lv = np.round(np.hypot(t.ar_c[:, 0], t.ar_c[:, 1])).astype(int)
@@ -157,9 +155,6 @@ def test_levels_cv_leaves_whole_levels_out_and_is_kept_through_a_trim() -> None:
     assert lvl.vector.smoothing > 100 * rnd.vector.smoothing
     # held-out errors are larger when a whole level is out, and σ is built from them
     assert lvl.meta["cv_rms_h_vector"] > rnd.meta["cv_rms_h_vector"]
-    trimmed = apply_trim(lvl, (0.05, -0.02, 0.0))
-    assert trimmed.meta["cv"] == "levels"
-    assert trimmed.vector.smoothing > 100 * rnd.vector.smoothing  # re-chosen, same folds
     two = np.where(lv > 4, 1, 0)            # two labels only: nothing to leave out
     assert fit_wind_model(CalibrationTable(f, t.ar_c, group=two), "x", "vector",
                           cv="levels").meta["cv"] == "random"

@@ -8,6 +8,8 @@ import asyncio
 import json
 import time
 
+import pytest
+
 from tests.service.harness import DaemonThread, daemon_config, sim_vehicle, wait_for
 from windd.cli import main
 from windd.mavlink.dialect import dialect
@@ -26,23 +28,24 @@ def test_trim_marked_hover_is_applied_and_reverted(tmp_path, capsys):
             assert wait_for(lambda: d.latest.estimate is not None and d.latest.estimate.valid,
                             30)
             assert (sock.stat().st_mode & 0o777) == 0o600
-            calibrated = d.estimator.model
             assert main(["trim", "finish", "--socket", str(sock)]) == 1  # nothing marked
             assert "no hover is being marked" in capsys.readouterr().out
             assert main(["trim", "start", "--socket", str(sock)]) == 0
-            assert "marking a still-air hover" in capsys.readouterr().out
+            assert "marking a hover" in capsys.readouterr().out
             time.sleep(3.0)
             assert main(["trim", "finish", "--socket", str(sock), "--json"]) == 0, \
                 capsys.readouterr()
             reply = json.loads(capsys.readouterr().out)
-            assert reply["ok"] and "trim accepted" in reply["text"]
-            assert wait_for(lambda: d.trim.applied is not None, 20)
-            assert d.estimator.model is not calibrated
-            assert max(abs(x) for x in d.trim.applied) < 1.0  # same airframe: a small trim
+            assert reply["ok"] and "still-air trim applied" in reply["text"]
+            assert d.trim.applied is not None and d.trim.applied["kind"] == "still-air"
+            trim = d.trim.applied["trim_n"]
+            assert max(abs(x) for x in trim) < 1.0  # same airframe: a small trim
+            assert d.estimator.offset_state().b == pytest.approx(tuple(trim[:2]))
+            assert reply["trim"]["offset_n"] == pytest.approx(trim[:2])
             valid0 = d.counters["valid"]
             assert wait_for(lambda: d.counters["valid"] > valid0 + 25, 5)  # still estimating
             assert main(["trim", "revert", "--socket", str(sock)]) == 0
-            assert d.estimator.model is calibrated
+            assert d.estimator.offset_state().b == (0.0, 0.0)
 
             # The same through MAVLink: COMMAND_LONG MAV_CMD_USER_1 to component 191.
             msg = dialect().MAVLink_command_long_message(

@@ -34,9 +34,11 @@ from tests.service.harness import (
 )
 from windd.model_file import load_model
 from windd.sim.airframes import SensorSpec
+from windd.sim.scenarios import ROTATION_END_S
 
-# tunnel-validation: 8 m/s hold from scenario time 224 s to 244 s (ramps 6 s, holds 20 s).
-START_S, RUN_S, SPEED = 225.0, 13.0, 8.0
+# tunnel-validation: 8 m/s hold from scenario time 224 s to 244 s after the opening turn
+# (ramps 6 s, holds 20 s).
+START_S, RUN_S, SPEED = ROTATION_END_S + 225.0, 13.0, 8.0
 G_MASS = 6.5
 ACCEL_BIAS = math.hypot(SensorSpec.accel_bias, SensorSpec.accel_bias_gm)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.service.harness import DaemonThread, daemon_config, sim_vehicle
+from windd.sim.scenarios import ROTATION_END_S
 
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
 ROW = re.compile(r"WIND_COV \{.*?wind_x : ([-\d.e]+), wind_y : ([-\d.e]+)")
@@ -40,7 +41,8 @@ def test_mavproxy_decodes_wind_cov(tmp_path):
     threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")),
                      daemon=True).start()
     try:
-        with sim_vehicle(tmp_path / "sim", seed=8, start_s=225.0, duration_s=40.0) as (ap, _):
+        with sim_vehicle(tmp_path / "sim", seed=8, start_s=ROTATION_END_S + 225.0,
+                         duration_s=40.0) as (ap, _):
             cfg = daemon_config(f"tcp:127.0.0.1:{ap}", [f"udpout:127.0.0.1:{port}"])
             with DaemonThread(cfg):
                 end = time.monotonic() + 30

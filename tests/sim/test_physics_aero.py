@@ -11,6 +11,7 @@ from windd.core.frames import quat_to_dcm_batch
 from windd.sim.aero import AeroModel
 from windd.sim.airframes import AIRFRAMES, M300
 from windd.sim.record import fly
+from windd.sim.scenarios import ROTATION_END_S
 
 
 @pytest.fixture(scope="module", params=["m300", "small"])
@@ -27,8 +28,8 @@ DRAG_RANGE = {("m300", 5.0): (2.0, 6.0), ("m300", 10.0): (9.0, 20.0),
 def test_tunnel_drag_matches_configured_coefficients(validation, speed: float) -> None:
     rec = validation
     af = rec.vehicle.airframe
-    # each 1 m/s block: 6 s ramp then 20 s steady, starting at 10 s
-    t0 = 10.0 + speed * 26.0 + 6.0 + 8.0
+    # each 1 m/s block: 6 s ramp then 20 s steady, starting 10 s after the opening turn
+    t0 = ROTATION_END_S + 10.0 + speed * 26.0 + 6.0 + 8.0
     sel = (rec["t_s"] > t0) & (rec["t_s"] < t0 + 10.0)
     rb = quat_to_dcm_batch(rec["true_q"][sel])
     ar_b = np.einsum("nji,nj->ni", rb, rec["ar_n"][sel]).mean(axis=0)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from windd.sim.record import fly
+from windd.sim.scenarios import ROTATION_END_S
 
 
 def _yaw_err(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -20,10 +21,14 @@ def _pos_err(rec) -> np.ndarray:
 
 @pytest.mark.parametrize("airframe", ["m300", "small"])
 def test_hover_holds_position_and_heading(airframe: str) -> None:
-    rec = fly("indoor-hover", airframe, rate_hz=20.0, duration_s=40.0)
-    late = rec["t_s"] > 5
+    rec = fly("indoor-hover", airframe, rate_hz=20.0, duration_s=ROTATION_END_S + 40.0)
+    late = rec["t_s"] > ROTATION_END_S + 5
     assert np.sqrt((_pos_err(rec)[late] ** 2).mean()) < 0.03
     assert np.abs(_yaw_err(rec["true_yaw"], rec["setpoint"][:, 9])[late]).max() < 0.5
+    # the opening turn: a full circle of heading, in place
+    turn = rec["t_s"] < ROTATION_END_S
+    assert np.degrees(np.ptp(np.unwrap(rec["true_yaw"][turn]))) > 355.0
+    assert np.sqrt((_pos_err(rec)[turn] ** 2).sum(axis=1)).max() < 0.1
 
 
 def test_yaw_steps_in_the_tunnel() -> None:
@@ -73,8 +78,10 @@ def test_fast_translations_along_each_axis() -> None:
 def test_circles_in_wind() -> None:
     rec = fly("outdoor-circle", rate_hz=20.0)
     t = rec["t_s"]
-    on = (t > 20) & (t < rec.vehicle.duration_s - 20)
-    c = np.array(rec.vehicle.setup.trajectory.segments[1].center[:2])
+    on = (t > ROTATION_END_S + 20) & (t < rec.vehicle.duration_s - 20)
+    circle = next(s for s in rec.vehicle.setup.trajectory.segments
+                  if type(s).__name__ == "Circle")
+    c = np.array(circle.center[:2])
     radius = np.linalg.norm(rec["true_pos_n"][on, :2] - c, axis=1)
     assert radius.mean() == pytest.approx(5.0, abs=0.2)
     assert radius.std() < 0.3
@@ -88,7 +95,8 @@ def test_random_free_legs() -> None:
     assert np.sqrt((_pos_err(rec) ** 2).sum(axis=1).mean()) < 0.8
     anemo = np.array(rec.vehicle.setup.anemometer_p[:2])
     dist = np.linalg.norm(rec["true_pos_n"][:, :2] - anemo, axis=1)
-    assert 4.0 < dist[rec["t_s"] > 20].mean() < 11.0
+    assert 4.0 < dist[rec["t_s"] > ROTATION_END_S + 20].mean() < 11.0
     assert np.ptp(np.linalg.norm(rec["true_vel_n"], axis=1)) > 2.0
-    other = fly("outdoor-free", seed=6, rate_hz=20.0, duration_s=30.0)
-    assert not np.allclose(other["setpoint"][-1, :3], rec["setpoint"][599, :3])
+    other = fly("outdoor-free", seed=6, rate_hz=20.0, duration_s=ROTATION_END_S + 30.0)
+    k = len(other["t_s"]) - 1
+    assert not np.allclose(other["setpoint"][-1, :3], rec["setpoint"][k, :3])

@@ -15,7 +15,11 @@ from windd.core.observer import measured_force_batch, observe_batch
 from windd.core.thrust import RpmThrust
 from windd.sim.airframes import AIRFRAMES, G0
 from windd.sim.record import fly
+from windd.sim.scenarios import ROTATION_END_S, TAKEOFF_HOVER_S
 from windd.sim.vehicle import SimVehicle
+
+AFTER_TURN_S = ROTATION_END_S + 5.0
+"""The validation hovers open with a 360° turn: steady-hover statistics from after it."""
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +31,7 @@ def test_accel_noise_as_configured(hover) -> None:
     rec = hover
     v = rec.vehicle
     sp = v.airframe.sensors
-    late = rec["t_s"] > 5.0
+    late = rec["t_s"] > AFTER_TURN_S
     true_b = np.einsum("nji,nj->ni", quat_to_dcm_batch(rec["true_q"][late]),
                        rec["acc_n"][late] - np.array([0, 0, G0]))
     err = rec["accel_b"][late] - true_b
@@ -58,7 +62,7 @@ def test_esc_rate_quantisation_and_noise(hover) -> None:
     changes = np.count_nonzero(np.any(np.diff(rpm, axis=0) != 0, axis=1))
     n_updates = (rec["t_s"][-1] - rec["t_s"][0]) * sp.esc_rate_hz
     assert changes == pytest.approx(n_updates, rel=0.1)  # held between updates at 40 Hz
-    err = (rpm - rec["true_rpm"])[rec["t_s"] > 5.0]
+    err = (rpm - rec["true_rpm"])[rec["t_s"] > AFTER_TURN_S]
     expected = math.sqrt(sp.rpm_white**2 + sp.rpm_quantum**2 / 12)
     assert err.std() == pytest.approx(expected, rel=0.3)
 
@@ -76,14 +80,14 @@ def test_attitude_error_is_a_few_tenths_of_a_degree(hover) -> None:
 
 
 def test_velocity_noise_and_lag() -> None:
-    rec = fly("indoor-translation", rate_hz=50.0, duration_s=40.0)
+    rec = fly("indoor-translation", rate_hz=50.0, duration_s=TAKEOFF_HOVER_S + 40.0)
     sp = rec.vehicle.airframe.sensors
     x, y = rec["true_vel_n"][:, 0], rec["vel_n"][:, 0]
     lags = signal.correlation_lags(len(y), len(x))
     lag = lags[np.argmax(signal.correlate(y - y.mean(), x - x.mean()))] / 50.0
     assert lag == pytest.approx(sp.vel_lag_s, abs=0.03)
-    still = fly("indoor-hover", rate_hz=50.0, duration_s=30.0)
-    err = (still["vel_n"] - still["true_vel_n"])[still["t_s"] > 3]
+    still = fly("indoor-hover", rate_hz=50.0, duration_s=AFTER_TURN_S + 25.0)
+    err = (still["vel_n"] - still["true_vel_n"])[still["t_s"] > AFTER_TURN_S]
     expected = np.hypot(sp.vel_white, sp.vel_gm)
     np.testing.assert_allclose(err.std(axis=0), expected, rtol=0.4)
 
@@ -94,7 +98,7 @@ def _dob_error(rec, vehicle_file: str, gain: float) -> np.ndarray:
     u = thrust.total_batch(rec["rpm"])
     f_meas = measured_force_batch(quat_to_dcm_batch(rec["q"]), rec["accel_b"], u, cfg.mass_kg)
     f_hat = observe_batch(f_meas, cfg.mass_kg, (gain, gain, gain), 0.02)
-    return (f_hat - rec["fe_n"])[rec["t_s"] > 5.0]
+    return (f_hat - rec["fe_n"])[rec["t_s"] > AFTER_TURN_S]
 
 
 def test_observer_force_noise_at_still_air_hover_matches_the_paper(hover) -> None:
@@ -106,7 +110,7 @@ def test_observer_force_noise_at_still_air_hover_matches_the_paper(hover) -> Non
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_observer_noise_in_range_for_other_seeds(seed: int) -> None:
-    rec = fly("indoor-hover", seed=seed, rate_hz=50.0, duration_s=60.0)
+    rec = fly("indoor-hover", seed=seed, rate_hz=50.0, duration_s=AFTER_TURN_S + 55.0)
     sd = _dob_error(rec, str(AIRFRAMES["m300"].vehicle_file), 13.0).std(axis=0)
     assert np.all(sd > 0.07) and np.all(sd < 0.35), sd
 
@@ -124,7 +128,7 @@ def test_the_attitude_estimate_takes_part_of_the_accel_offset_as_tilt(monkeypatc
                                tilt_err_gm_deg=(0.0, 0.0))
     monkeypatch.setitem(airframes.AIRFRAMES, "m300",
                         dataclasses.replace(base, sensors=spec))
-    rec = fly("indoor-hover", rate_hz=20.0, duration_s=20.0)
+    rec = fly("vertical-sweep", rate_hz=20.0, duration_s=20.0)   # a hover, nose north
     r_est, r_true = quat_to_dcm_batch(rec["q"]), quat_to_dcm_batch(rec["true_q"])
     # tilt error about north (roll-like) and east (pitch-like): R_err = R_est R_trueᵀ
     r_err = np.einsum("nij,nkj->nik", r_est, r_true)

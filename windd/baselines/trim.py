@@ -1,5 +1,5 @@
 """The still-air bias trim for the baselines, so that a comparison with windd's trimmed
-estimates (:mod:`windd.calib.bias_trim`) gives every method the same information.
+estimates (:mod:`windd.core.trim`) gives every method the same information.
 
 A marked still-air hover gives each map's zero-airspeed input for this flight: the mean of
 its filtered front-end quantity over the hover, in the frame where a body-fixed offset is

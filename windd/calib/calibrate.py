@@ -8,11 +8,10 @@
 3. Fit with :func:`windd.core.model_fit.fit_wind_model` (scalar and vector TPS, load input,
    vertical polynomial; λ, the load scaling, K and J cross-validated over contiguous blocks
    of flight; ``form="auto"`` picks the lower CV error).
-4. Noise pass: run the estimator *with* that model over the same logs and take, per steady
-   segment, the SD of the estimate's error against the truth per axis (past the dynamic
-   filter's own settling) → ``CalibrationTable.noise_h`` / ``noise_v``; refit, so σ covers
-   both the map's residuals and the streaming estimate's short-term noise. Time-resolved
-   points are single ticks: their held-out residuals already carry that noise.
+4. σ pass (:mod:`windd.calib.held_out_sigma`): for every cross-validation fold the maps
+   refitted without it and the estimator run over the ticks it held out; the RMS of those
+   estimates' errors against the truth, by airspeed, is σ (the estimator adds the
+   flight-to-flight force offset's share at run time).
 """
 
 from __future__ import annotations
@@ -27,6 +26,7 @@ import numpy as np
 from windd.baselines import fit_baselines_on_logs
 from windd.calib.coverage import Coverage, coverage_of
 from windd.calib.dataset import LogData, Points, prepare_log, with_wind
+from windd.calib.held_out_sigma import held_out_sigma
 from windd.calib.log_offsets import LogOffsets, align_by_map, align_log_offsets
 from windd.calib.points import LogPoints, PointParams, choose_mode, concat, log_points
 from windd.calib.segments import SegmentParams
@@ -47,7 +47,6 @@ from windd.core.wind_model import (
     warp_force,
 )
 from windd.evaluation.errors import NoSteadySegmentsError
-from windd.evaluation.run import estimate
 from windd.evaluation.truth import Truth
 
 MIN_POINTS = 10
@@ -65,8 +64,7 @@ class CalibrationOptions:
     folds: int = 5
     seed: int = 0
     noise_pass: bool = True
-    filter_settle_time_constants: float = 3.0
-    """Noise pass: skip this many dynamic-filter time constants τ(speed) into a segment."""
+    """The σ pass (held-out estimates); off: σ from the maps' held-out residuals."""
     cv: str = "blocks"
     """Folds of every cross-validated choice: "blocks" (contiguous stretches of flight,
     ``points.block_s``), "random" or "levels" (leave one speed level out); see
@@ -104,48 +102,6 @@ class CalibrationResult:
     after it."""
     log_points: list[LogPoints] = field(default_factory=list)
     """Per log: the mode, the points it gave and what was dropped."""
-
-
-def segment_noise(logs: Sequence[LogData], modes: Sequence[str], vehicle: VehicleConfig,
-                  model: WindModel, settle_tau: float = 3.0,
-                  counts: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per point (in :func:`windd.calib.points.log_points` order): SD (m/s) of the streaming
-    estimate's error per horizontal axis (RMS of N and E) and vertically within each steady
-    segment, from the estimator run with ``model``; 0 for the time-resolved points of a log
-    in mode "time" (``counts`` of them), whose held-out residuals already hold that noise.
-    Segments without enough valid ticks get the median of the others."""
-    params = vehicle.estimator_params()
-    rate = vehicle.filter.rate_hz
-    nh, nv, steady = [], [], []
-    for k, (d, mode) in enumerate(zip(logs, modes, strict=True)):
-        if mode != "steady":
-            n = counts[k] if counts is not None else 0
-            nh += [0.0] * n
-            nv += [0.0] * n
-            steady += [False] * n
-            continue
-        est = estimate(d.samples, params, model)
-        err = est.wind_n - d.truth_wind
-        for s in d.segments:
-            steady.append(True)
-            sp = float(np.hypot(*d.target_c[s.start : s.stop, :2].mean(axis=0)))
-            tau = float(np.interp(sp, params.schedule.speeds_m_s, params.schedule.taus_s))
-            skip = round(settle_tau * tau * rate)
-            a = s.start + skip if s.stop - (s.start + skip) >= rate else (s.start + s.stop) // 2
-            e = err[a : s.stop]
-            e = e[est.valid[a : s.stop]]
-            if len(e) < 5:
-                nh.append(math.nan)
-                nv.append(math.nan)
-                continue
-            sd = e.std(axis=0)
-            nh.append(math.sqrt((sd[0] ** 2 + sd[1] ** 2) / 2))
-            nv.append(float(sd[2]))
-    h, v, st = np.asarray(nh), np.asarray(nv), np.asarray(steady, bool)
-    for x in (h, v):
-        bad = ~np.isfinite(x)
-        x[bad] = np.nanmedian(x[st]) if (st & ~bad).any() else 0.0
-    return h, v
 
 
 def _horizontal_map_fit(o: CalibrationOptions):
@@ -222,16 +178,23 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
         return fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
                               force_bias_sd_n=vehicle.force_bias_sd_n,
                               horizontal_input=vehicle.observer.horizontal_input, cv=o.cv,
-                              frame=o.frame, load=o.load, max_centres=o.max_centres)
+                              frame=o.frame, load=o.load, max_centres=o.max_centres,
+                              sigma_bias="live")
 
     model = fit()
     noise_h = noise_v = None
-    if o.noise_pass and "steady" in modes:
-        say("noise pass: the estimator with this model over the steady segments")
-        noise_h, noise_v = segment_noise(logs, modes, vehicle, model,
-                                         o.filter_settle_time_constants,
-                                         [s.points for s in summaries])
-        model = fit(noise_h, noise_v)
+    if o.noise_pass:
+        say("σ pass: the estimator with each fold's maps over the ticks that fold held out")
+        tables, summary = held_out_sigma(
+            model, logs, points, replace(vehicle.estimator_params(), frame=o.frame),
+            o.points.block_s, None if offsets is None else offsets.shift_n, o.folds, o.seed)
+        if tables:
+            model = replace(model, sigma_h_vector=tables["vector"],
+                            sigma_h_scalar=tables["scalar"],
+                            sigma_h_hybrid=tables.get("hybrid", model.sigma_h_hybrid),
+                            sigma_v=tables["vertical"],
+                            meta={**model.meta, "sigma_source": "held-out estimates",
+                                  "sigma_v_by": "airspeed", "held_out": summary})
     if wind_fit is not None:
         msg = turbulence_warning(float(model.meta["cv_rms_h_vector"]),
                                  np.hypot(points.ar_c[:, 0], points.ar_c[:, 1]))

@@ -9,6 +9,8 @@ of speeds (DO_CHANGE_SPEED + NAV_WAYPOINT, the nose at twice the course plus 150
 so the airframe sees the flow from every side at every speed, in a wind too), four hovers
 at the start, climbs and descents at the end; altitudes relative to home. Fly it in still
 air (calibrate with ``--truth still``) or in a steady wind (``--truth unknown-steady``).
+After takeoff the vehicle turns through 450° in a hover (``--no-trim-rotation`` leaves it
+out): mark it with ``windd trim start`` / ``finish`` for the flight's offset trim.
 Exit codes: 0 ok, 2 usage.
 """
 
@@ -82,6 +84,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--accel", type=float, default=2.5, metavar="M_S2",
                    help="the autopilot's horizontal acceleration (m/s²)")
     p.add_argument("--firmware", choices=("px4", "ardupilot"), default="px4")
+    p.add_argument("--no-trim-rotation", action="store_true",
+                   help="leave out the 450° turn after takeoff (the offset trim's; mark it "
+                        "with windd trim start / finish)")
     p.set_defaults(func=run)
 
 
@@ -104,6 +109,10 @@ def run(args: argparse.Namespace) -> int:
         return EX_USAGE
     pattern = plan_pattern(spec)
     items = pattern_items(pattern, home, args.firmware)
+    if not args.no_trim_rotation:
+        from windd.mission.trim_rotation import rotation_items
+
+        items[1:1] = rotation_items(home, spec.altitude_m, args.firmware)
     corners = [home.to_global(n, e) for n, e in ((box_n[0], box_e[0]), (box_n[0], box_e[1]),
                                                    (box_n[1], box_e[1]), (box_n[1], box_e[0]))]
     doc = plan_json(items, home, args.firmware, cruise_speed_m_s=max(spec.speeds_m_s),

@@ -10,6 +10,7 @@ import numpy as np
 
 from windd.core import frames
 from windd.core.dynamic_filter import FilterSchedule
+from windd.core.offset import OffsetParams
 from windd.core.thrust import ThrustModel
 
 FRAMES = ("body", "heading")
@@ -61,6 +62,9 @@ class EstimatorParams:
     frame: str | None = None
     """Map frame ("body" | "heading", :data:`FRAMES`); None = the model's own (without a
     model: heading, the paper's)."""
+    offset: OffsetParams | None = None
+    """The in-flight force-offset filter (:mod:`windd.core.offset`); None = its defaults:
+    not learning, the offset's prior SD in σ."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,6 +16,10 @@ default the velocity added in the triangle passes through the same observer dyna
 (``lag_matching=True``) and both go through the dynamic filter together; with
 ``lag_matching=False`` the paper's form is used: filtered A_r plus the present velocity.
 
+Force offset (:mod:`windd.core.offset_tracker`): the force is corrected by the body-fixed
+offset that a trim measured or that the in-flight offset filter learns
+(``EstimatorParams.offset``); the offset's uncertainty enters σ through the map's slope.
+
 Validity: a tick is valid when its inputs are usable, a model is loaded and the estimator
 has run for ``warmup_s`` since its last reset. The estimator resets on a REBOOT-flagged
 sample, on time going backwards, and on a gap of more than ``max_gap_s`` between usable
@@ -49,7 +53,10 @@ from windd.core.observer import (
     measured_force_batch,
     observer_alpha,
 )
+from windd.core.offset import OffsetParams, OffsetState
+from windd.core.offset_tracker import OffsetTracker
 from windd.core.telemetry import Sample, SampleBatch, SampleFlag
+from windd.core.trim import TrimParams, TrimResult
 from windd.core.wind_model import WindModel
 
 __all__ = ["Estimate", "EstimateBatch", "EstimateFlag", "EstimatorParams",
@@ -81,6 +88,7 @@ class WindEstimator:
         self._vobs = ChannelFilter(a)          # heading frame: NED velocity
         self._lobs = ChannelFilter(a[2:])      # heading frame: load factor
         self._chf = ChannelFilter(self._alpha_ch)  # body frame: every channel
+        self._off = OffsetTracker(params.offset or OffsetParams(), params.dt_s)
         self.frame = params.frame or "heading"
         self.set_model(model)
         self.reset()
@@ -109,15 +117,68 @@ class WindEstimator:
         self.model = model
         self._form = form
         self._sigma_h = model.sigma_h_table(self._form) if model else None
+        self._live_bias = bool(model is not None and model.meta.get("sigma_bias") == "live")
+        self._sv_3d = bool(model is not None and model.meta.get("sigma_v_by") == "airspeed")
 
     def reset(self) -> None:
-        """Forget all state; the next usable sample starts afresh."""
+        """Forget all state; the next usable sample starts afresh (a trim's offset stays)."""
         for f in (self._obs, self._vobs, self._lobs, self._chf):
             f.reset()
+        self._off.reset(reboot=True)
         self._y: tuple[float, float, float] | None = None
         self._last_us: int | None = None
         self._start_us = 0
+        self._k = 0
         self._pending_reset = False
+        self._reboot = False
+
+    # -- the force offset ----------------------------------------------------------------
+    def set_offset(self, b_n: tuple[float, float, float],
+                   sd_n: tuple[float, float] = (0.02, 0.02)) -> None:
+        """Correct the force by ``b_n`` (map frame x, y; z; N) from now on (a trim), with
+        1-σ ``sd_n`` (x, y) — the in-flight filter, when enabled, goes on from there."""
+        self._off.set_offset(b_n, sd_n)
+
+    def clear_offset(self) -> None:
+        """Back to the calibration's own zero."""
+        self._off.clear_offset()
+
+    def offset_state(self) -> OffsetState:
+        """The offset now: b (N), its covariance, whether it is learning, updates so far."""
+        return self._off.state()
+
+    @property
+    def trim_active(self) -> bool:
+        return self._off.trim.active
+
+    def trim_start(self, time_us: int, params: TrimParams | None = None) -> None:
+        """The operator marks the start of a trim hover (still air, or turning ≥ 360°)."""
+        self._off.trim_start(time_us, params)
+
+    def trim_finish(self, time_us: int) -> TrimResult:
+        """End of the marked hover; an accepted trim is applied at once (needs a model)."""
+        if self.model is None:
+            self._off.trim.finish(time_us, None, self.params.dt_s)  # type: ignore[arg-type]
+            return TrimResult(False, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), "no model loaded", 0,
+                              (0.0, 0.0, 0.0))
+        return self._off.trim_finish(time_us, self.model)
+
+    def _rows(self, ch: list[float] | None, yaw: float, vf: tuple[float, float, float]
+              ) -> tuple[np.ndarray, tuple[float, float], tuple[float, float]]:
+        """NED → map-frame rows (2, 2), their down parts (2,), the filtered velocity in the
+        map frame (2,)."""
+        if ch is not None:
+            return (np.array([[ch[3], ch[4]], [ch[6], ch[7]]]), (ch[5], ch[8]),
+                    (ch[9], ch[10]))
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        return (np.array([[c, s_], [-s_, c]]), (0.0, 0.0),
+                (c * vf[0] + s_ * vf[1], -s_ * vf[0] + c * vf[1]))
+
+    def _sigma_h1(self, speed: float) -> float:
+        sig = self._sigma_h.eval1(speed)  # type: ignore[union-attr]
+        if self._live_bias:
+            sig = math.hypot(sig, self._off.sigma())
+        return sig
 
     # -- streaming ---------------------------------------------------------------------
     def step(self, s: Sample) -> Estimate:
@@ -125,7 +186,7 @@ class WindEstimator:
         p = self.params
         sflags = int(s.flags)
         if sflags & _REBOOT:
-            self._pending_reset = True
+            self._pending_reset = self._reboot = True
         q = s.q
         # One sum carries any NaN or Inf of the inputs (and overflows on absurd values).
         total = sum(q) + sum(s.accel_b) + sum(s.vel_n) + sum(s.thrust)
@@ -154,12 +215,18 @@ class WindEstimator:
                 or s.time_us - last > p.max_gap_s * 1e6):
             for f in (self._obs, self._vobs, self._lobs, self._chf):
                 f.reset()
+            self._off.reset(reboot=self._reboot)
             self._y = None
             self._start_us = s.time_us
-            self._pending_reset = False
+            self._k = 0
+            self._pending_reset = self._reboot = False
             flags |= _RESET
+        else:
+            self._k += 1
         self._last_us = s.time_us
 
+        yaw = frames.yaw_of_dcm(dcm)
+        ch = None
         if body:
             ch = self._chf.step(raw)
             force_c = (ch[0], ch[1], ch[2])
@@ -169,17 +236,28 @@ class WindEstimator:
             fx, fy, fz = self._obs.step(f_meas)
             vf = tuple(self._vobs.step(s.vel_n))
             load = self._lobs.step((-s.accel_b[2] / G0,))[0]
-            yaw = frames.yaw_of_dcm(dcm)
             cx, cy = frames.ned_to_heading(fx, fy, yaw)
             force_c = (cx, cy, fz)
-        if s.time_us - self._start_us < p.warmup_s * 1e6:
+        warming = s.time_us - self._start_us < p.warmup_s * 1e6
+        if warming:
             flags |= _WARM
+        off = self._off
+        off.heading(yaw)
         model = self.model
         if model is None:
+            off.trim.push(s.time_us, force_c, s.vel_n, yaw)
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
                             EstimateFlag(flags | _NOMODEL), load)
 
-        ax_c, ay_c, az = model.predict1(*force_c, self._form, load)
+        meas = None
+        if off.is_update(self._k, warming):
+            rows, rz, vb = self._rows(ch, yaw, vf)  # type: ignore[arg-type]
+            meas, (ax_c, ay_c, az) = off.reading(model, self._form, force_c, load, rows, rz,
+                                                 vb, vf[2], yaw, self._sigma_h)  # type: ignore[arg-type]
+            off.absorb(meas, s.time_us)
+        else:
+            ax_c, ay_c, az = model.predict1(*off.corrected(*force_c), self._form, load)
+        off.trim.push(s.time_us, force_c, s.vel_n, yaw, meas)
         speed = math.hypot(ax_c, ay_c)
         if body:
             x = bf.solve_wind1(ch if p.lag_matching else raw, ax_c, ay_c, az, p.lag_matching)
@@ -203,13 +281,16 @@ class WindEstimator:
             v = s.vel_n
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
-        if model.outside1(*force_c, load):
+        if model.outside1(*off.corrected(*force_c), load):
             flags |= _EXTRAP
         if flags & _BAD:
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
                             EstimateFlag(flags), load)
-        sig_h = self._sigma_h.eval1(speed)  # type: ignore[union-attr]
-        sig_v = model.sigma_v.eval1(abs(az))
+        sig_h = self._sigma_h1(speed)
+        sig_v = model.sigma_v.eval1(math.sqrt(speed * speed + az * az) if self._sv_3d
+                                    else abs(az))
+        if self._live_bias:
+            sig_v = math.hypot(sig_v, off.sigma_v())
         return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags), load)
 
     # -- batch -------------------------------------------------------------------------
@@ -245,14 +326,16 @@ class WindEstimator:
         # flag (on any sample since the previous usable one), a backwards step, or a gap.
         reboot_seen = np.cumsum((flags_in & int(SampleFlag.REBOOT)) != 0)
         starts = np.zeros(len(idx), bool)
+        reboots = np.zeros(len(idx), bool)
         if len(idx):
             starts[0] = True
             dt = np.diff(tu)
             rb = reboot_seen[idx]
-            starts[1:] = (dt < 0) | (dt > p.max_gap_s * 1e6) | (rb[1:] != rb[:-1])
+            reboots[1:] = rb[1:] != rb[:-1]
+            starts[1:] = (dt < 0) | (dt > p.max_gap_s * 1e6) | reboots[1:]
         bounds = np.append(np.flatnonzero(starts), len(idx))
         return {"n": n, "t": t, "idx": idx, "dcm": dcm, "raw": raw, "acc": acc,
-                "starts": starts, "bounds": bounds}
+                "starts": starts, "bounds": bounds, "reboots": reboots}
 
     def _filtered(self, x: np.ndarray, bounds: np.ndarray, alpha: tuple[float, ...]
                   ) -> np.ndarray:
@@ -297,7 +380,8 @@ class WindEstimator:
         return out
 
     def run_batch(self, b: SampleBatch) -> EstimateBatch:
-        """The estimates of ``step`` over every sample of ``b``, from a fresh state.
+        """The estimates of ``step`` over every sample of ``b``, from a fresh state (a trim's
+        offset set on this estimator included).
 
         Leaves this estimator's streaming state untouched.
         """
@@ -312,7 +396,9 @@ class WindEstimator:
         seg_start_t = tu[starts][seg_id] if len(idx) else tu
         warming = (tu - seg_start_t) < p.warmup_s * 1e6
         flags[idx[warming]] |= _WARM
+        yaw = frames.yaw_of_dcm_batch(fr["dcm"])
 
+        ch = None
         if self.frame == "body":
             ch = self._filtered(fr["raw"], bounds, self._alpha_ch)
             force_c = ch[:, :3].copy()
@@ -323,7 +409,6 @@ class WindEstimator:
             vel = np.asarray(b.vel_n, float)[idx]
             v_f = self._filtered(vel, bounds, self._alpha_obs)
             load = self._filtered(-fr["acc"][:, 2:3] / G0, bounds, self._alpha_obs[2:])[:, 0]
-            yaw = frames.yaw_of_dcm_batch(fr["dcm"])
             force_c = np.empty_like(f_hat)
             force_c[:, :2] = frames.ned_to_heading_batch(f_hat[:, :2], yaw)
             force_c[:, 2] = f_hat[:, 2]
@@ -340,7 +425,8 @@ class WindEstimator:
         if model is None:
             flags[idx] |= _NOMODEL
         else:
-            ar_c = model.predict(force_c, self._form, load)
+            corr, ar_c, bias_sd, bias_sdv = self._offsets_batch(fr, ch, force_c, load, v_f,
+                                                                 yaw, warming)
             speed = np.hypot(ar_c[:, 0], ar_c[:, 1])
             if self.frame == "body":
                 x, solved = bf.solve_wind(ch if p.lag_matching else fr["raw"], ar_c,
@@ -358,16 +444,93 @@ class WindEstimator:
             else:
                 vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            ext = model.outside(force_c, load)
+            ext = model.outside(corr, load)
             flags[idx[ext]] |= _EXTRAP
             good = (flags[idx] & _BAD) == 0
             gi = idx[good]
             wind[gi], air[gi] = w[good], a_rel[good]
-            sig_h[gi] = self._sigma_h(speed[good])  # type: ignore[misc]
-            sig_v[gi] = model.sigma_v(np.abs(ar_c[good, 2]))
+            sh = self._sigma_h(speed[good])  # type: ignore[misc]
+            sig_h[gi] = np.hypot(sh, bias_sd[good]) if self._live_bias else sh
+            sv = model.sigma_v(np.hypot(speed[good], ar_c[good, 2]) if self._sv_3d
+                               else np.abs(ar_c[good, 2]))
+            sig_v[gi] = np.hypot(sv, bias_sdv[good]) if self._live_bias else sv
         valid = (flags & _BAD) == 0
         return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
                              out_load)
+
+    def _offsets_batch(self, fr: dict, ch: np.ndarray | None, force_c: np.ndarray,
+                       load: np.ndarray, v_f: np.ndarray, yaw: np.ndarray,
+                       warming: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The offset through the batch, as ``step`` runs it: at the update ticks the same
+        scalar reading and filter update, in order; between them the offset held. Returns
+        the corrected forces (M, 3), the maps' airflow (M, 3) and the offset's σ (M,)
+        horizontally and vertically."""
+        model = self.model
+        assert model is not None
+        tr = self._off.fresh()
+        m = len(force_c)
+        starts, reboots = fr["starts"], fr["reboots"]
+        k = np.arange(m) - np.maximum.accumulate(np.where(starts, np.arange(m), 0))
+        upd = np.flatnonzero((~warming) & (k % tr.every == 0))
+        # the heading window, per segment from zero as OffsetFilter.reset leaves it
+        from scipy.signal import lfilter
+
+        a = -math.expm1(-self.params.dt_s / tr.params.heading_window_s)
+        hc, hs, hw = np.empty(m), np.empty(m), np.empty(m)
+        for s0, s1 in itertools.pairwise(fr["bounds"]):
+            hc[s0:s1] = lfilter([a], [1.0, -(1.0 - a)], np.cos(yaw[s0:s1]))
+            hs[s0:s1] = lfilter([a], [1.0, -(1.0 - a)], np.sin(yaw[s0:s1]))
+            hw[s0:s1] = -np.expm1(np.log1p(-a) * np.arange(1, s1 - s0 + 1))
+        b_after = np.empty((len(upd), 3))
+        sig_after = np.empty(len(upd))
+        sigv_after = np.empty(len(upd))
+        a_upd = np.empty((len(upd), 3))
+        seg_of = np.cumsum(starts) - 1
+        seg_done = -1
+        tu = fr["t"][fr["idx"]]
+        for j, i in enumerate(upd.tolist()):
+            sg = int(seg_of[i])
+            while seg_done < sg:                # segment starts since the last update
+                seg_done += 1
+                s0 = int(fr["bounds"][seg_done])
+                tr.reset(reboot=bool(reboots[s0]))
+            tr.filter.set_heading_window(hc[i], hs[i], hw[i])
+            row = None if ch is None else ch[i].tolist()
+            vf = (float(v_f[i, 0]), float(v_f[i, 1]), float(v_f[i, 2]))
+            rows, rz, vb = self._rows(row, float(yaw[i]), vf)
+            f_i = (float(force_c[i, 0]), float(force_c[i, 1]), float(force_c[i, 2]))
+            meas, a_i = tr.reading(model, self._form, f_i, float(load[i]), rows, rz, vb,
+                                   vf[2], float(yaw[i]), self._sigma_h)  # type: ignore[arg-type]
+            tr.absorb(meas, int(tu[i]))
+            a_upd[j] = a_i
+            bx, by = tr.filter.b
+            b_after[j] = (bx, by, tr.bz)
+            sig_after[j] = tr.sigma()
+            sigv_after[j] = tr.sigma_v()
+        # The offset in force at the start of every tick: set by the last event before it —
+        # an update at an earlier tick, or a reboot's reset (back to the trim) at this one.
+        base = np.array([*tr.fresh().filter.b, tr.fresh().bz])
+        rb = np.flatnonzero(reboots)
+        ev_t = np.concatenate([upd + 0.5, rb.astype(float)])
+        ev_b = np.concatenate([b_after, np.tile(base, (len(rb), 1))])
+        order = np.argsort(ev_t, kind="stable")
+        ev_t, ev_b = ev_t[order], ev_b[order]
+        pos = np.searchsorted(ev_t, np.arange(m), side="right") - 1
+        b_used = np.where((pos >= 0)[:, None], ev_b[np.maximum(pos, 0)], base)
+        corr = force_c - b_used
+        ar_c = model.predict(corr, self._form, load)
+        ar_c[upd] = a_upd
+        # σ of the offset: from the last update at or before the tick, in the same segment.
+        sig, sigv = np.zeros(m), np.zeros(m)
+        if len(upd):
+            last = np.searchsorted(upd, np.arange(m), side="right") - 1
+            ok = last >= 0
+            same = np.zeros(m, bool)
+            same[ok] = seg_of[upd[last[ok]]] == seg_of[ok]
+            sig[same] = sig_after[last[same]]
+            sigv[same] = sigv_after[last[same]]
+        return corr, ar_c, sig, sigv
 
 
 def _dynamic_filter(x: np.ndarray, alpha: np.ndarray, solved: np.ndarray, bounds: np.ndarray

@@ -115,6 +115,7 @@ def fit_wind_model(
     frame: str = "heading",
     load: str | float = "auto",
     max_centres: int | None = MAX_CENTRES,
+    sigma_bias: str = "table",
 ) -> WindModel:
     """Fit both horizontal forms and the vertical model with cross-validated λ, K and J.
 
@@ -130,8 +131,13 @@ def fit_wind_model(
     (:func:`cv_tests`); the held-out residuals behind σ come from the same folds. ``load``:
     "auto" (the TPS reads the load factor when the table spans it and the CV prefers it),
     "off", or a scaling (N per unit load). ``max_centres``: cap on each TPS's centres
-    (weighted cell means above it, :func:`~windd.core.tps.reduce_points`).
+    (weighted cell means above it, :func:`~windd.core.tps.reduce_points`). ``sigma_bias``:
+    "table" puts the offset's σ (``force_bias_sd_n`` through the slope at the training
+    points) into the σ tables; "live" leaves it out — the estimator adds it at the map's
+    slope where it runs, from its offset filter's covariance (learnt or the prior).
     """
+    if sigma_bias not in ("table", "live"):
+        raise ValueError(f"sigma_bias must be table or live, got {sigma_bias!r}")
     tests, cv_used = cv_tests(table, cv, folds, seed)
     f, ar = np.asarray(table.f_c, float), np.asarray(table.ar_c, float)
     wts = _weights(table)
@@ -208,6 +214,7 @@ def fit_wind_model(
         "force_bias_sd_n": [float(x) for x in force_bias_sd_n],
         "horizontal_input": horizontal_input,
         "cv": cv_used,
+        "sigma_bias": sigma_bias,
     }
     flat = SigmaTable((0.0,), (0.0,))
     model = WindModel(
@@ -217,7 +224,17 @@ def fit_wind_model(
         direction=direction, frame=_frame(frame), load_scale=load_scale,
         load_range=load_range,
     )
-    bias_s, bias_v, bias_h, bias_z = _bias_sigmas(model, f, loads, force_bias_sd_n)
+    # The hybrid form's zero-airspeed force is the map's own zero, not the drag law's
+    # intercept: the two estimates of a calibration's zero differ by its flight's force drift
+    # (≈ 0.1 N), and an offset correction (trim, in-flight filter) moves both at once.
+    from windd.core.trim import zero_airspeed_force
+
+    if model.direction is not None:
+        z = zero_airspeed_force(model)
+        model = dataclasses.replace(model, direction=dataclasses.replace(
+            model.direction, offset=(float(z[0]), float(z[1]))))
+    sd = force_bias_sd_n if sigma_bias == "table" else (0.0, 0.0, force_bias_sd_n[2])
+    bias_s, bias_v, bias_h, bias_z = _bias_sigmas(model, f, loads, sd)
     err_z = np.where(np.isfinite(err_z), err_z, np.nanmedian(np.abs(err_z)))
     return dataclasses.replace(
         model,

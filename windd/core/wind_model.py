@@ -20,6 +20,7 @@ Vertical: :mod:`windd.core.vertical`. σ and the calibrated range:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -274,7 +275,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
             direction = fit_direction_model(table, vector, x)[0]
         sig_hy = meta.get("sigma_h_hybrid", meta["sigma_h_vector"])
         fz_rng = meta.get("vertical_fz_range", [None, None])
-        return WindModel(
+        model = WindModel(
             vehicle=str(meta["vehicle"]),
             form=_form(meta["form"]),
             scalar=_tps(arrays, "scalar", x, speed, float(meta["lambda_scalar"])),
@@ -296,6 +297,13 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
             load_scale=load_scale,
             load_range=load_range,
         )
+        if "direction" not in meta:  # as fit_wind_model sets it: the map's own zero
+            from windd.core.trim import zero_airspeed_force
+
+            z = zero_airspeed_force(model)
+            model = dataclasses.replace(model, direction=dataclasses.replace(
+                direction, offset=(float(z[0]), float(z[1]))))
+        return model
     except KeyError as exc:
         raise ValueError(f"model is missing {exc.args[0]!r}") from None
 

@@ -37,7 +37,7 @@ from windd.evaluation.truth import Truth
 from windd.evaluation.variants import EstimatorVariant
 
 if TYPE_CHECKING:
-    from windd.calib.bias_trim import TrimParams
+    from windd.core.trim import TrimParams
 
 CSV_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg", "sigma_h",
                "sigma_v", "valid")

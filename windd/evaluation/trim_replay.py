@@ -1,21 +1,15 @@
-"""Replay with the operator's still-air bias trims, as the daemon applies them.
+"""Replay with the operator's trims, as the daemon applies them.
 
-``windd replay --bias-trim START:END`` marks a still-air hover of the log from START to END
-seconds (the log's time base) as ``windd trim start`` / ``windd trim finish`` (or
-MAV_CMD_USER_1) would have marked it on the running daemon: every tick in the mark feeds
-:class:`~windd.calib.bias_trim.BiasTrim` with its observer force in C and ground velocity;
-at END the hover is checked and, if accepted, the calibrated model refitted with the trim
-(:func:`~windd.calib.bias_trim.apply_trim`) and swapped in with
-:meth:`~windd.core.estimator.WindEstimator.set_model`, keeping the observer and filter
-state. Trims never accumulate (each is measured against the calibrated model), as in
-:mod:`windd.service.trim`.
-
-One difference from the daemon, on purpose: the daemon refits in a worker thread and
-switches some ticks after the finish (the refit takes ~0.3 s); the replay switches at the
-first tick after END, so a replay does not depend on the speed of the machine.
+``windd replay --bias-trim START:END`` marks a hover of the log from START to END seconds
+(the log's time base) as ``windd trim start`` / ``windd trim finish`` (or MAV_CMD_USER_1)
+would have marked it on the running daemon: the estimator collects the mark
+(:meth:`~windd.core.estimator.WindEstimator.trim_start`), and at the first tick after END
+it measures the offset — a rotation trim when the heading turned ≥ 360°, else a still-air
+one (:mod:`windd.core.trim`) — and, if accepted, subtracts it from then on. Trims never
+accumulate (each is measured against the calibrated model), as in :mod:`windd.service.trim`.
 
 The run is tick by tick through ``step()`` (the daemon's path; equal to ``run_batch`` to
-1e-9 before the first switch), about 40 µs per tick.
+1e-9 before the first trim).
 """
 
 from __future__ import annotations
@@ -27,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from windd.calib.bias_trim import BiasTrim, TrimParams, TrimResult, apply_trim
 from windd.core.estimator import EstimateBatch, EstimatorParams, WindEstimator
 from windd.core.telemetry import SampleBatch
+from windd.core.trim import TrimParams, TrimResult
 from windd.core.wind_model import WindModel
 
 
@@ -83,7 +77,6 @@ def estimate_with_trims(samples: SampleBatch, params: EstimatorParams, model: Wi
                              f"{b.start_s:g}:{b.end_s:g} overlap")
     tp = trim_params or TrimParams()
     est = WindEstimator(params, model)
-    trim = BiasTrim(model, tp)
     n = len(samples)
     t_us = np.asarray(samples.time_us, np.int64)
     wind, air, force = (np.empty((n, 3)) for _ in range(3))
@@ -92,27 +85,22 @@ def estimate_with_trims(samples: SampleBatch, params: EstimatorParams, model: Wi
     valid = np.empty(n, bool)
     applied: list[AppliedTrim] = []
     k = 0  # next mark
-    vel = np.asarray(samples.vel_n, float)
     for i in range(n):
         t = int(t_us[i])
         if k < len(marks):
             m = marks[k]
-            if trim.active and t > m.end_s * 1e6:
-                res = trim.finish(t)
-                if res.accepted:
-                    est.set_model(apply_trim(model, res.trim_n))
+            if est.trim_active and t > m.end_s * 1e6:
+                res = est.trim_finish(t)
                 applied.append(AppliedTrim(m, res, t if res.accepted else None))
                 k += 1
-            elif not trim.active and t >= m.start_s * 1e6:
-                trim.start(t)
+            elif not est.trim_active and t >= m.start_s * 1e6:
+                est.trim_start(t, tp)
         e = est.step(samples.row(i))
-        if trim.active:
-            trim.push(t, e.force_c, (float(vel[i, 0]), float(vel[i, 1]), float(vel[i, 2])))
         wind[i], air[i], force[i] = e.wind_n, e.air_rel_n, e.force_c
         sig_h[i], sig_v[i], flags[i], valid[i] = e.sigma_h, e.sigma_v, int(e.flags), e.valid
     zero3 = (0.0, 0.0, 0.0)
-    if trim.active:  # the log ended inside the mark: nothing left to apply it to
-        trim.finish(int(t_us[-1]))
+    if est.trim_active:  # the log ended inside the mark: nothing left to apply it to
+        est.trim_finish(int(t_us[-1]))
         applied.append(AppliedTrim(marks[k], TrimResult(
             False, zero3, zero3, "the log ends before the mark's end", 0, zero3), None))
     for m in marks[len(applied):]:

@@ -121,8 +121,9 @@ class DebugConfig:
 
 @dataclass(frozen=True)
 class BiasTrimConfig:
-    """Online trim of the zero-airspeed force bias during operator-marked still-air hovers
-    (:mod:`windd.service.trim`). Off by default."""
+    """Online trim of the force offset during operator-marked hovers — still air, or a
+    turn of ``rotation_min_deg`` in any steady wind (:mod:`windd.service.trim`). Off by
+    default."""
 
     enabled: bool = False
     min_duration_s: float = field(default=10.0, metadata={"min": 2, "max": 600})
@@ -134,16 +135,21 @@ class BiasTrimConfig:
     """Largest SD of the observer force per axis (gusts: not still air)."""
     bound_n: tuple[float, float, float] = field(default=(1.0, 1.0, 2.5),
                                                  metadata={"gt": 0, "max": 20})
-    """Largest |trim| per axis (x, y heading frame; z) applied; beyond it: recalibrate."""
+    """Largest |trim| per axis (x, y map frame; z) applied; beyond it: recalibrate."""
+    rotation_min_deg: float = field(default=360.0, metadata={"min": 90, "max": 3600})
+    """Heading turned within a mark from which it is a rotation trim (any steady wind)."""
+    rotation_min_s: float = field(default=20.0, metadata={"min": 5, "max": 600})
+    """Shortest rotation trim (after ``settle_s``)."""
     command: int = field(default=31010, metadata={"min": 0, "max": 65535})
     """The MAV_CMD (COMMAND_LONG to component 191) that marks: param1 1 = start,
     0 = finish, -1 = revert. Default MAV_CMD_USER_1."""
 
-    def params(self):  # -> TrimParams (imported late: scipy stays out of config loading)
-        from windd.calib.bias_trim import TrimParams
+    def params(self):  # -> TrimParams
+        from windd.core.trim import TrimParams
 
         return TrimParams(self.min_duration_s, self.max_speed_m_s, self.max_force_sd_n,
-                          self.bound_n, self.settle_s)
+                          self.bound_n, self.settle_s, self.rotation_min_deg,
+                          self.rotation_min_s)
 
 
 @dataclass(frozen=True)

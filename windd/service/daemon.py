@@ -143,9 +143,9 @@ class Daemon:
         self.started = time.monotonic()
         self.trim: Any = None  # a windd.service.trim.TrimController when enabled
         if cfg.bias_trim.enabled and model is not None:
-            from windd.service.trim import TrimController  # scipy.optimize: only when used
+            from windd.service.trim import TrimController
 
-            self.trim = TrimController(model, cfg.bias_trim.params(), self.estimator.set_model,
+            self.trim = TrimController(self.estimator, cfg.bias_trim.params(),
                                        self._trim_event)
         self.control: ControlServer | None = None
         if cfg.control_socket:
@@ -385,8 +385,6 @@ class Daemon:
         else:
             est = self.estimator.step(sample)
         self.latest.estimate, self.latest.stamp_us = est, stamp
-        if self.trim is not None and self.trim.marking and stamp is not None:
-            self.trim.push(stamp, est.force_c, sample.vel_n)
         eflags = int(est.flags)  # int arithmetic: IntFlag operators cost µs each
         valid = est.valid
         state = "valid" if valid else ("warming_up" if eflags & _WARMING_UP else "invalid")

@@ -118,11 +118,25 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+ROTATION_HOVER_S = 5.0
+"""Hover before a validation flight's opening 360° turn (s)."""
+ROTATION_S = 30.0
+"""The opening 360° yaw turn of every validation flight (s): what an operator flies for an
+offset trim in any steady wind, and what lets the in-flight offset filter learn at once."""
+ROTATION_END_S = ROTATION_HOVER_S + ROTATION_S
+
+
+def _with_rotation(b: Builder) -> Builder:
+    """A validation flight's opening: hover, then a 360° turn in place."""
+    return b.hold(ROTATION_HOVER_S).turn(ROTATION_S, 360.0)
+
+
 def _validation(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     speeds = [float(v) for v in range(11)]
-    b = Builder(HOVER_P, 30 * D2R).hold(duration)
-    return ScenarioSetup(_tunnel_wind(speeds, 10.0, 20.0, 6.0), b.build(), HOVER_P,
-                         30 * D2R)
+    b = _with_rotation(Builder(HOVER_P, 30 * D2R))
+    b.hold(duration - ROTATION_END_S)
+    return ScenarioSetup(_tunnel_wind(speeds, ROTATION_END_S + 10.0, 20.0, 6.0), b.build(),
+                         HOVER_P, 30 * D2R)
 
 
 def _vertical(rng: np.random.Generator, duration: float) -> ScenarioSetup:
@@ -158,30 +172,31 @@ def _anemometer_at(center: tuple[float, float, float], towards_deg: float
 def _outdoor_hover(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.5, 4.5)), towards)
-    b = Builder(HOVER_P, 0.0).hold(duration)
+    b = _with_rotation(Builder(HOVER_P, 0.0)).hold(duration - ROTATION_END_S)
     return ScenarioSetup(wind, b.build(), HOVER_P, 0.0, _anemometer_at(HOVER_P, towards))
 
 
 def _still_hover(rng: np.random.Generator, duration: float) -> ScenarioSetup:
-    b = Builder(HOVER_P, 0.0).hold(duration)
+    b = _with_rotation(Builder(HOVER_P, 0.0)).hold(duration - ROTATION_END_S)
     return ScenarioSetup(WindSpec(), b.build(), HOVER_P, 0.0)
 
 
-TAKEOFF_HOVER_S = 20.0
-"""Still-air hover at the start of the indoor flights (s): where an operator marks the
-bias trim (``windd trim``), as tools/bench_accuracy.py's trimmed rows do."""
+TAKEOFF_HOVER_S = ROTATION_END_S + 5.0
+"""Still-air hover (with its 360° turn) at the start of the indoor flights (s): where an
+operator marks the bias trim (``windd trim``), as tools/bench_accuracy.py's trimmed rows
+do."""
 
 
 def _figure8(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -1.5)
-    b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S).figure8(duration - TAKEOFF_HOVER_S - 8.0, 4.0,
-                                                      4.0, 30.0).hold(8.0)
+    b = _with_rotation(Builder(p0, 0.0)).hold(TAKEOFF_HOVER_S - ROTATION_END_S)
+    b.figure8(duration - TAKEOFF_HOVER_S - 8.0, 4.0, 4.0, 30.0).hold(8.0)
     return ScenarioSetup(WindSpec(), b.build(), p0, 0.0)
 
 
 def _translation(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     p0 = (0.0, 0.0, -2.0)
-    b = Builder(p0, 0.0).hold(TAKEOFF_HOVER_S)
+    b = _with_rotation(Builder(p0, 0.0)).hold(TAKEOFF_HOVER_S - ROTATION_END_S)
     for axis, dist, v, a in ((0, 12.0, 5.0, 3.0), (1, 12.0, 5.0, 3.0), (2, -5.0, 2.5, 2.0)):
         p1 = list(p0)
         p1[axis] += dist
@@ -198,7 +213,8 @@ def _circle(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     wind = _natural_wind(rng, duration, float(rng.uniform(2.0, 4.0)), towards)
     r = 5.0
     start = (HOVER_P[0] + r, HOVER_P[1], HOVER_P[2])
-    b = Builder(start, 0.0).hold(8.0).circle(duration - 16.0, r, 2.5).hold(8.0)
+    b = _with_rotation(Builder(start, 0.0)).hold(3.0)
+    b.circle(duration - ROTATION_END_S - 11.0, r, 2.5).hold(8.0)
     return ScenarioSetup(wind, b.build(), start, 0.0, _anemometer_at(HOVER_P, towards))
 
 
@@ -206,7 +222,7 @@ def _free(rng: np.random.Generator, duration: float) -> ScenarioSetup:
     towards = float(rng.uniform(0, 360))
     wind = _natural_wind(rng, duration, float(rng.uniform(2.5, 4.5)), towards)
     anemo = (0.0, 0.0, -3.0)
-    b = Builder(HOVER_P, 0.0)
+    b = _with_rotation(Builder(HOVER_P, 0.0))
     # fly around a point 7.5 m from the anemometer, 5–10 m away from it on average
     a = float(rng.uniform(0, 2 * math.pi))
     centre = (7.5 * math.cos(a), 7.5 * math.sin(a))
@@ -347,33 +363,37 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              320.0, False, "calibration", _vertical),
     Scenario("tunnel-validation",
              "Wind tunnel, fixed heading 30 deg to the flow, 0-10 m/s in 1 m/s steps, 20 s "
-             "each; 9-10 m/s lie outside the calibration range. Validation.",
-             10.0 + 11 * 26.0, False, "validation", _validation),
+             "each, after a 360 deg turn in still air; 9-10 m/s lie outside the calibration "
+             "range. Validation.",
+             ROTATION_END_S + 10.0 + 11 * 26.0, False, "validation", _validation),
     Scenario("outdoor-hover",
              "Outdoor hover at 3 m in natural turbulent wind (Dryden, gusts, shear); ground "
-             "anemometer 6 m away at 0.3 Hz as truth (6 min). Validation.",
-             360.0, True, "validation", _outdoor_hover),
+             "anemometer 6 m away at 0.3 Hz as truth (6 min after a 360 deg turn). "
+             "Validation.",
+             ROTATION_END_S + 360.0, True, "validation", _outdoor_hover),
     Scenario("indoor-hover",
              "Indoor, still air: hover at 3 m for 2 min (the observer's noise floor, as the "
-             "paper's static DOB force tests). Validation.",
-             120.0, False, "validation", _still_hover),
+             "paper's static DOB force tests), after a 360 deg turn. Validation.",
+             ROTATION_END_S + 120.0, False, "validation", _still_hover),
     Scenario("indoor-figure8",
              "Indoor, still air: horizontal figure-eight 8 m x 4 m, 30 s per loop, heading "
-             "along the path (low speed, changing heading), after a 20 s hover. Validation.",
-             142.0, False, "validation", _figure8),
+             "along the path (low speed, changing heading), after a 40 s hover with a "
+             "360 deg turn. Validation.",
+             TAKEOFF_HOVER_S + 122.0, False, "validation", _figure8),
     Scenario("indoor-translation",
              "Indoor, still air: fast accelerate-decelerate translations along x and y "
-             "(12 m, 5 m/s, 3 m/s^2) and z (5 m, 2.5 m/s), twice each, after a 20 s hover. "
-             "Validation.",
-             125.0, False, "validation", _translation),
+             "(12 m, 5 m/s, 3 m/s^2) and z (5 m, 2.5 m/s), twice each, after a 40 s hover "
+             "with a 360 deg turn. Validation.",
+             TAKEOFF_HOVER_S + 105.0, False, "validation", _translation),
     Scenario("outdoor-circle",
              "Outdoor circles (radius 5 m, 2.5 m/s, heading tangent) in natural wind; ground "
-             "anemometer 6 m from the centre. Validation.",
-             150.0, True, "validation", _circle),
+             "anemometer 6 m from the centre; a 360 deg turn first. Validation.",
+             ROTATION_END_S + 150.0, True, "validation", _circle),
     Scenario("outdoor-free",
              "Outdoor extended free flight (6 min): random legs 1-5 m/s with heading, "
-             "altitude and velocity changes, 5-10 m from the anemometer. Validation.",
-             360.0, True, "validation", _free),
+             "altitude and velocity changes, 5-10 m from the anemometer; a 360 deg turn "
+             "first. Validation.",
+             ROTATION_END_S + 360.0, True, "validation", _free),
     Scenario("pattern-still-air",
              "Calibration pattern without a tunnel, still air: the plan of windd plan-calibration "
              "(legs every 30 deg of course at 1-8 m/s, nose at 2x the course, climbs and "

@@ -183,7 +183,27 @@ class VerticalFigure8:
                 -aup, self.yaw, 0.0)
 
 
-Segment = Hold | Move | Circle | Figure8 | VerticalFigure8
+@dataclass(frozen=True)
+class YawTurn:
+    """Hold position ``p`` and turn the heading from ``yaw0`` by ``turn`` rad (+ = clockwise
+    seen from above) over ``duration`` s, the yaw rate ramped in and out over ``ramp`` s —
+    the 360° turn an operator flies for an offset trim."""
+
+    duration: float
+    p: tuple[float, float, float]
+    yaw0: float
+    turn: float
+    ramp: float = 3.0
+
+    def setpoint(self, tau: float) -> Setpoint:
+        ramp = min(self.ramp, self.duration / 2)
+        rate = self.turn / max(self.duration - ramp, 1e-9)
+        th, thd, _ = _ramp_phase(tau, self.duration, rate, ramp)
+        yaw = (self.yaw0 + th + math.pi) % (2 * math.pi) - math.pi
+        return (*self.p, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, yaw, thd)
+
+
+Segment = Hold | Move | Circle | Figure8 | VerticalFigure8 | YawTurn
 
 
 class Trajectory:
@@ -233,6 +253,13 @@ class Builder:
         if yaw is not None:
             self.yaw = yaw
         self.segments.append(Hold(duration, self.p, self.yaw))
+        return self
+
+    def turn(self, duration: float, degrees: float = 360.0) -> Builder:
+        """:class:`YawTurn` in place by ``degrees`` over ``duration`` s."""
+        t = YawTurn(duration, self.p, self.yaw, math.radians(degrees))
+        self.segments.append(t)
+        self.yaw = t.setpoint(duration)[9]
         return self
 
     def move_to(self, p1: tuple[float, float, float], vmax: float, amax: float,

@@ -1,0 +1,100 @@
+"""The in-flight offset filter: it learns a body-fixed force offset when the heading turns,
+not while it holds, stays bounded, carries its covariance into σ, and its batch path equals
+its streaming path."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from windd import synthetic
+from windd.core.estimator import WindEstimator
+from windd.core.model_fit import fit_wind_model
+from windd.core.offset import OffsetParams
+from windd.core.telemetry import SampleBatch, SampleFlag
+
+DT = 0.02
+LEARN = OffsetParams(enabled=True, prior_sd_n=(0.3, 0.3), wander_sd_n=(0.02, 0.02))
+
+
+@pytest.fixture(scope="module")
+def model():
+    return fit_wind_model(synthetic.tunnel_table(yaw_step_deg=10.0), "synthetic", "vector",
+                          sigma_bias="live", force_bias_sd_n=(0.3, 0.3, 0.5))
+
+
+def _flight(yaw: np.ndarray, wind: np.ndarray, offset_m_s2: tuple[float, float],
+            seed: int = 0, vel: np.ndarray | None = None) -> SampleBatch:
+    n = len(yaw)
+    vel = np.zeros((n, 3)) if vel is None else vel
+    b, _ = synthetic.flight(vel, yaw, wind)
+    rng = np.random.default_rng(seed)
+    acc = b.accel_b + np.array([*offset_m_s2, 0.0]) + rng.normal(0, 0.05, (n, 3))
+    return SampleBatch(b.time_us, b.q, acc, b.vel_n, b.thrust, b.flags)
+
+
+def _turns(seconds: float, deg_per_s: float) -> np.ndarray:
+    y = np.radians(deg_per_s) * np.arange(int(seconds / DT)) * DT
+    return (y + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_a_turn_in_wind_teaches_the_offset_and_a_held_heading_does_not(model) -> None:
+    wind = np.array([2.0, 1.5, 0.0])
+    off = np.array([0.05, -0.04])                      # m/s²: 0.33 N, −0.26 N
+    params = synthetic.params(offset=LEARN)
+    turning = WindEstimator(params, model)
+    b = _flight(_turns(80.0, 12.0), wind, tuple(off))
+    out = turning.run_batch(b)
+    for i in range(len(b)):
+        turning.step(b.row(i))
+    st = turning.offset_state()
+    assert st.learning and st.updates > 50
+    assert np.abs(np.array(st.b) - off * synthetic.MASS).max() < 0.06, st.b
+    late = out.valid & (out.time_us > out.time_us[0] + 60e6)
+    assert np.abs(out.wind_n[late, :2] - wind[:2]).max() < 0.3
+    # The same offset and wind, the heading held: nothing to separate them; b stays put.
+    holding = WindEstimator(params, model)
+    hb = _flight(np.full(4000, 0.4), wind, tuple(off), seed=1)
+    for i in range(len(hb)):
+        holding.step(hb.row(i))
+    sh = holding.offset_state()
+    assert not sh.learning and sh.updates == 0 and sh.b == (0.0, 0.0)
+    # what it learnt shows in σ: the offset's share shrank
+    assert math.sqrt(st.cov[0][0]) < 0.5 * math.sqrt(sh.cov[0][0])
+    untaught = WindEstimator(synthetic.params(), model).run_batch(b)
+    assert np.nanmedian(out.sigma_h[late]) < np.nanmedian(untaught.sigma_h[late])
+
+
+def test_the_offset_is_bounded(model) -> None:
+    p = synthetic.params(offset=dataclasses.replace(LEARN, bound_n=0.1))
+    est = WindEstimator(p, model)
+    b = _flight(_turns(60.0, 15.0), np.array([2.0, 0.0, 0.0]), (0.1, 0.0))   # 0.65 N
+    for i in range(len(b)):
+        est.step(b.row(i))
+    bx, by = est.offset_state().b
+    assert abs(bx) <= 0.2 + 1e-12 and abs(by) <= 0.2 + 1e-12   # c and g each ±0.1 N
+
+
+def test_learning_batch_equals_streaming_through_gaps_and_reboots(model) -> None:
+    yaw = _turns(120.0, 10.0)
+    n = len(yaw)
+    t = np.arange(n) * DT
+    vel = np.c_[1.5 * np.sin(t / 4), 1.0 * np.cos(t / 5), np.zeros(n)]
+    b = _flight(yaw, np.array([3.0, -1.0, 0.0]), (0.03, 0.02), vel=vel)
+    tt = b.time_us.copy()
+    tt[3000:] += 1_500_000                                   # a gap: keeps the offset
+    flags = b.flags.copy()
+    flags[4500] = int(SampleFlag.REBOOT)                     # a reboot: back to the prior
+    b = dataclasses.replace(b, time_us=tt, flags=flags)
+    est = WindEstimator(synthetic.params(offset=LEARN), model)
+    est.set_offset((0.05, 0.0, 0.0), (0.1, 0.1))             # an earlier trim
+    batch = est.run_batch(b)
+    stream = [est.step(b.row(i)) for i in range(n)]
+    for k, s in enumerate(stream):
+        assert int(s.flags) == int(batch.flags[k]), k
+        a = np.asarray(s.wind_n)
+        assert np.array_equal(np.isnan(a), np.isnan(batch.wind_n[k])), k
+        assert np.nanmax(np.abs(a - batch.wind_n[k]), initial=0.0) < 1e-9, k
+        if math.isfinite(s.sigma_h):
+            assert abs(s.sigma_h - batch.sigma_h[k]) < 1e-9, k
