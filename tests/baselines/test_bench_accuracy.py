@@ -56,7 +56,8 @@ def test_lag_matching_helps_in_dynamic_flight(quick: dict) -> None:
 # the drag slope is the wind error (issue 15). windd hybrid TPS (the compared row) loses only
 # figures the offset dominates: there the still-air trim, which removes the offset, cuts
 # windd's own error at least OFFSET_DOMINATED times — or it is a near tie (NEAR_TIE). A
-# loss anywhere else (or on a figure without a trimmed row) fails. The full benchmark (tools/bench_accuracy.py --seeds 5) is the figure of record.
+# loss anywhere else (or on a figure without a trimmed row) fails. The full benchmark
+# (tools/bench_accuracy.py --seeds 5) is the figure of record.
 OFFSET_DOMINATED = 2.0
 NEAR_TIE = (1.25, {"dir_rmse": 1.0, "speed_rmse": 0.05})
 """A loss within this of the baseline (ratio, then absolute slack per metric: deg, m/s) is
