@@ -44,6 +44,7 @@ from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.cli import single_blas_thread
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.estimator import WindEstimator
+from windd.evaluation.metrics import horizontal_coverage
 from windd.evaluation.run import align_log, read_vehicle_log
 from windd.evaluation.truth import load_truth
 from windd.sim.offline import run_offline
@@ -55,6 +56,8 @@ AIRFRAMES = ("m300", "small", "light")
 CONTROLLERS = ("baseline", "soft", "stiff", "no-ff", "adaptive", "high-integral")
 CAL_CONTROLLERS = ("baseline", "soft", "stiff")
 """P1 calibrates on these; the others (among them the untuned no-ff) are the test flights."""
+QUICK_CONTROLLERS = ("baseline", "stiff", "adaptive")
+"""``--quick``: P1 calibrates on the first two, tests on the last (one airframe, one seed)."""
 SPEEDS = tuple(f"{s:g}" for s in FAN_SPEEDS_MPS)
 P2_SPEED = "8.5"
 SCORE_SKIP_S = 1.0
@@ -144,21 +147,15 @@ def _ref_errors(ref: Reference, vehicle: VehicleConfig, dirs: list[Path]) -> np.
     return np.concatenate(out)
 
 
-def horizontal_coverage(err: np.ndarray, sigma_h: np.ndarray) -> tuple[float, float]:
-    """Shares of horizontal errors (M, 2) within ±1σ and ±2σ: |e_h| ≤ k √2 σ_h, σ_h being
-    per axis (E|e_h|² = 2σ_h²). Robust to anisotropy: errors all along one axis are
-    covered 68 % / 95 % as a 1-D Gaussian is; isotropic ones 63 % / 98 %."""
-    r = np.hypot(err[:, 0], err[:, 1]) / (math.sqrt(2.0) * sigma_h)
-    return float((r <= 1.0).mean()), float((r <= 2.0).mean())
-
-
 def _rmse(err: np.ndarray) -> float:
     return float(math.sqrt(np.mean((err**2).sum(axis=1)))) if len(err) else math.nan
 
 
-def case(airframe: str, seed: int, work: str) -> dict:
+def case(airframe: str, seed: int, work: str, quick: bool = False) -> dict:
     """Every figure of one airframe and seed (flights already flown)."""
     worker_dies_with_parent()
+    controllers = QUICK_CONTROLLERS if quick else CONTROLLERS
+    cal_ctrl = controllers[:2] if quick else CAL_CONTROLLERS
     w = Path(work)
     vpath = mocap_vehicle(airframe, w / airframe)
     vehicle = load_vehicle(vpath)
@@ -169,12 +166,12 @@ def case(airframe: str, seed: int, work: str) -> dict:
     def sources(ds: list[Path]) -> list[tuple[Path, Path]]:
         return [(d / "flight.csv", d / "wind_nominal.csv") for d in ds]
 
-    val_ctrl = tuple(c for c in CONTROLLERS if c not in CAL_CONTROLLERS)
+    val_ctrl = tuple(c for c in controllers if c not in cal_ctrl)
     p2_speeds = tuple(s for s in SPEEDS if s != P2_SPEED)
-    cases = {"p1": (dirs(SPEEDS, CAL_CONTROLLERS), {sp: dirs((sp,), val_ctrl) for sp in SPEEDS}),
-             "p2": (dirs(p2_speeds, CONTROLLERS), {P2_SPEED: dirs((P2_SPEED,), CONTROLLERS)})}
+    cases = {"p1": (dirs(SPEEDS, cal_ctrl), {sp: dirs((sp,), val_ctrl) for sp in SPEEDS}),
+             "p2": (dirs(p2_speeds, controllers), {P2_SPEED: dirs((P2_SPEED,), controllers)})}
     out: dict = {}
-    for row, opts in ROWS.items():
+    for row, opts in (ROWS if not quick else {"windd": {}}).items():
         res: dict = {}
         for name, (cal, vals) in cases.items():
             model = calibrate(vehicle, sources(cal), CalibrationOptions(**opts)).model
@@ -277,13 +274,18 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"comma-separated subset of {','.join(AIRFRAMES)}")
     ap.add_argument("--jobs", type=int, default=2, help="parallel worker processes")
     ap.add_argument("--work", help="working directory (kept; default a temporary one)")
+    ap.add_argument("--quick", action="store_true",
+                    help="a short variant (the test): one seed, the light airframe, three "
+                         "controllers (P1 calibrates on two)")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.seeds, args.airframes = 1, "light"
     airframes = args.airframes.split(",")
     if set(airframes) - set(AIRFRAMES):
         ap.error(f"unknown airframes {sorted(set(airframes) - set(AIRFRAMES))}")
     tmp = None if args.work else tempfile.TemporaryDirectory(prefix="bench_fig8_")
     work = Path(args.work or tmp.name)  # type: ignore[union-attr]
-    out = run(args.seeds, args.jobs, work, airframes)
+    out = run(args.seeds, args.jobs, work, airframes, args.quick)
     print(f"windd figure-eight benchmark: {args.seeds} seed(s), airframes "
           f"{', '.join(airframes)}; P1 calibrates on {', '.join(CAL_CONTROLLERS)}\n")
     print(render(out["results"]))
@@ -293,17 +295,18 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def run(seeds: int, jobs: int, work: Path, airframes: tuple[str, ...] | list[str] = AIRFRAMES
-        ) -> dict:
+def run(seeds: int, jobs: int, work: Path, airframes: tuple[str, ...] | list[str] = AIRFRAMES,
+        quick: bool = False) -> dict:
     """Fly (what is missing in ``work``), calibrate and score; the figures as a dict (the
     issue's keys first, then ``results`` and ``per_seed``)."""
     single_blas_thread()
     seed_list = list(range(seeds))
+    controllers = QUICK_CONTROLLERS if quick else CONTROLLERS
     flights = [(af, s, sp, c, str(flight_dir(work, af, s, sp, c)))
-               for af in airframes for s in seed_list for sp in SPEEDS for c in CONTROLLERS]
+               for af in airframes for s in seed_list for sp in SPEEDS for c in controllers]
     with ProcessPoolExecutor(jobs, initializer=worker_dies_with_parent) as pool:
         list(pool.map(fly, flights, chunksize=4))
-        futs = {(af, s): pool.submit(case, af, s, str(work))
+        futs = {(af, s): pool.submit(case, af, s, str(work), quick)
                 for af in airframes for s in seed_list}
         results = {af: [futs[(af, s)].result() for s in seed_list] for af in airframes}
     agg = aggregate(results)

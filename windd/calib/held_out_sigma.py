@@ -31,6 +31,8 @@ from windd.core.uncertainty import sigma_table
 from windd.core.vertical import fit_vertical
 from windd.core.wind_model import FORMS, WindModel
 
+SIGMA_FOLDS = 10
+"""Folds of the σ pass (at least)."""
 SETTLE_TAU = 3.0
 """Steady segments are scored from this many dynamic-filter time constants into them."""
 TRANSIENT_M_S = 0.3
@@ -108,7 +110,10 @@ def held_out_sigma(model: WindModel, logs: Sequence[LogData], points: Points,
     table, "vertical": σ_v table} and a summary (ticks scored, per-axis RMS). ``shifts``
     (L, 3): the force shift each log's points were given (calibrate's log alignment), which
     the estimator applies to that log as an offset."""
-    tests, _ = cv_tests(model.table, str(model.meta.get("cv", "random")), folds, seed)
+    # More folds than the fit's: each fold model then lacks less of the data (with five
+    # folds one may hold out most of one speed's flights, a gap the final model has not).
+    tests, _ = cv_tests(model.table, str(model.meta.get("cv", "random")),
+                        max(folds, SIGMA_FOLDS), seed)
     n = len(model.table.f_c)
     forms = [f for f in FORMS if f != "hybrid" or model.direction is not None]
     sp_h: dict[str, list[np.ndarray]] = {f: [] for f in forms}

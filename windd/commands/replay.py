@@ -156,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
         if "vertical" in m:
             line["vertical_rmse"] = m["vertical"]["rmse"]
         if "sigma_h" in m:
-            line["within_1sigma_h"] = m["sigma_h"]["within_1"]
+            line["sigma_cover_1"] = m["sigma_h"]["sigma_cover_1"]
+            line["sigma_cover_2"] = m["sigma_h"]["sigma_cover_2"]
         print("windd: " + json.dumps(line))
         for name, vm in res.metrics["variants"].items():
             print(f"{name}: " + json.dumps({"speed_rmse": vm["speed_h"]["rmse"],

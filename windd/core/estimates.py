@@ -30,12 +30,18 @@ class EstimateFlag(IntFlag):
     INPUT_INVALID = 2
     WARMING_UP = 4
     EXTRAPOLATED = 8
-    """Force or load outside the calibrated range: still reported, σ grown, flag set."""
+    """Force or load outside the calibrated range: still reported, σ (horizontal and
+    vertical) multiplied by :data:`EXTRAPOLATION_SIGMA_FACTOR` (beyond the largest
+    calibrated airspeed the σ tables grow with the airspeed besides)."""
     RESET = 16
     """This tick started the estimator afresh."""
     TILT_LIMIT = 32
     """Tilt beyond the body-frame triangle's limit (body_frame.MAX_TILT_DEG): not estimated."""
 
+
+EXTRAPOLATION_SIGMA_FACTOR = 2.0
+"""σ of an EXTRAPOLATED estimate, in multiples of the calibrated σ: the map's tail and the
+vertical model's held edge value are guesses beyond the data."""
 
 INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
                 | EstimateFlag.TILT_LIMIT)

@@ -37,6 +37,7 @@ from windd.core import body_frame as bf
 from windd.core import frames
 from windd.core.dynamic_filter import scheduled_filter_batch
 from windd.core.estimates import (
+    EXTRAPOLATION_SIGMA_FACTOR,
     FRAMES,
     INVALIDATING,
     Estimate,
@@ -291,6 +292,9 @@ class WindEstimator:
                                     else abs(az))
         if self._live_bias:
             sig_v = math.hypot(sig_v, off.sigma_v())
+        if flags & _EXTRAP:
+            sig_h *= EXTRAPOLATION_SIGMA_FACTOR
+            sig_v *= EXTRAPOLATION_SIGMA_FACTOR
         return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags), load)
 
     # -- batch -------------------------------------------------------------------------
@@ -454,6 +458,9 @@ class WindEstimator:
             sv = model.sigma_v(np.hypot(speed[good], ar_c[good, 2]) if self._sv_3d
                                else np.abs(ar_c[good, 2]))
             sig_v[gi] = np.hypot(sv, bias_sdv[good]) if self._live_bias else sv
+            grow = np.where(ext[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
+            sig_h[gi] *= grow
+            sig_v[gi] *= grow
         valid = (flags & _BAD) == 0
         return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
                              out_load)

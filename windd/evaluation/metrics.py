@@ -7,8 +7,10 @@ bias, error SD, Pearson r. Direction (meteorological "from", deg): the error is 
 coefficient (Jammalamadaka & SenGupta) and as Pearson r of the unwrapped series (what a
 paper's "r of direction" usually is). Direction is scored only where the true horizontal
 speed is at least ``min_dir_speed_m_s`` (direction is undefined in still air). Vertical:
-RMSE, bias, SD of wind_d. Calibration of σ: the share of horizontal per-axis errors inside
-±1σ_h and ±2σ_h (≈ 68 % and 95 % if σ means what it says) and the same vertically.
+RMSE, bias, SD of wind_d. Calibration of σ: ``sigma_cover_1``/``_2``, the share of
+horizontal errors within ±1σ and ±2σ (:func:`horizontal_coverage`: |e_h| ≤ k √2 σ_h, ≈ 68 %
+and 95 % for a σ that means what it says, whatever the error's direction), the share of
+per-axis errors inside ±1σ_h and ±2σ_h (``within_1``/``_2``), and the same vertically.
 """
 
 from __future__ import annotations
@@ -55,6 +57,19 @@ def circular_corr(a_deg: np.ndarray, b_deg: np.ndarray) -> float:
 def unwrap_deg(d: np.ndarray) -> np.ndarray:
     """Unwrapped angle series (deg)."""
     return np.degrees(np.unwrap(np.radians(np.asarray(d, float))))
+
+
+def horizontal_coverage(err_h: np.ndarray, sigma_h: np.ndarray) -> tuple[float, float]:
+    """Shares of horizontal errors (M, 2) m/s within ±1σ and ±2σ, σ_h (M,) per axis:
+    |e_h| ≤ k √2 σ_h (σ_h² = E|e_h|²/2). Errors all along one axis are then covered as a 1-D
+    Gaussian is (68 %, 95 %), isotropic ones 63 %, 98 % — a per-axis count would call every
+    cross-wind error of a one-directional error "covered" (NaN without ticks)."""
+    err_h, sigma_h = np.asarray(err_h, float), np.asarray(sigma_h, float)
+    ok = np.isfinite(err_h).all(axis=1) & np.isfinite(sigma_h) & (sigma_h > 0)
+    if not ok.any():
+        return math.nan, math.nan
+    r = np.hypot(err_h[ok, 0], err_h[ok, 1]) / (math.sqrt(2.0) * sigma_h[ok])
+    return float((r <= 1.0).mean()), float((r <= 2.0).mean())
 
 
 def _err_stats(e: np.ndarray) -> dict[str, float | None]:
@@ -108,7 +123,9 @@ def wind_metrics(est: np.ndarray, true: np.ndarray, sigma_h: np.ndarray | None =
         sh = np.asarray(sigma_h, float)[ok]
         good = np.isfinite(sh)
         a = np.abs(eh[good]) / sh[good, None]
+        c1, c2 = horizontal_coverage(eh, sh)
         out["sigma_h"] = {"mean": _f(float(sh[good].mean())) if good.any() else None,
+                          "sigma_cover_1": _f(c1), "sigma_cover_2": _f(c2),
                           "within_1": _f(float((a <= 1).mean())) if good.any() else None,
                           "within_2": _f(float((a <= 2).mean())) if good.any() else None}
     if vertical and sigma_v is not None:
@@ -116,6 +133,8 @@ def wind_metrics(est: np.ndarray, true: np.ndarray, sigma_h: np.ndarray | None =
         good = np.isfinite(sv)
         a = np.abs(e[good, 2] - t[good, 2]) / sv[good]
         out["sigma_v"] = {"mean": _f(float(sv[good].mean())) if good.any() else None,
+                          "sigma_cover_1": _f(float((a <= 1).mean())) if good.any() else None,
+                          "sigma_cover_2": _f(float((a <= 2).mean())) if good.any() else None,
                           "within_1": _f(float((a <= 1).mean())) if good.any() else None,
                           "within_2": _f(float((a <= 2).mean())) if good.any() else None}
     return out

@@ -8,8 +8,9 @@ over the ticks where windd is valid and the truth covers. :func:`write_outputs` 
 
 estimates.csv columns: ``time_s`` (s, autopilot time base), ``wind_n, wind_e, wind_d``
 (NED m/s, "towards"), ``speed_h`` (m/s), ``dir_from_deg`` (deg, from, clockwise from
-north), ``sigma_h`` (1-σ per horizontal axis, m/s), ``sigma_v`` (m/s), ``valid`` (0/1).
-Invalid ticks carry NaN.
+north), ``sigma_h`` (1-σ per horizontal axis, m/s), ``sigma_v`` (m/s), ``valid`` (0/1),
+``flags`` (the estimator's EstimateFlag bits: 1 no model, 2 input invalid, 4 warming up,
+8 extrapolated — σ doubled —, 16 reset, 32 tilt limit). Invalid ticks carry NaN.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ if TYPE_CHECKING:
     from windd.core.trim import TrimParams
 
 CSV_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg", "sigma_h",
-               "sigma_v", "valid")
+               "sigma_v", "valid", "flags")
 VARIANT_COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d", "speed_h", "dir_from_deg", "valid")
 
 
@@ -175,8 +176,9 @@ def write_estimates_csv(path: str | Path, est: EstimateBatch) -> Path:
     """Write estimates.csv (columns :data:`CSV_COLUMNS`)."""
     p = Path(path)
     data = np.column_stack([estimates_table(est.time_us, est.wind_n), est.sigma_h,
-                            est.sigma_v, est.valid.astype(float)])
-    _write_csv(p, CSV_COLUMNS, data, ["%.6f"] + ["%.5f"] * 4 + ["%.3f"] + ["%.5f"] * 2 + ["%d"])
+                            est.sigma_v, est.valid.astype(float), est.flags])
+    _write_csv(p, CSV_COLUMNS, data,
+               ["%.6f"] + ["%.5f"] * 4 + ["%.3f"] + ["%.5f"] * 2 + ["%d", "%d"])
     return p
 
 
