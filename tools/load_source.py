@@ -79,7 +79,7 @@ def serve(factor: float, seconds: float, seed: int = 0) -> int:
             msg = m.MAVLink_local_position_ned_message(t_us // 1000, 0, 0, -10,
                                                        *rng.normal(0, 0.05, 3))
         elif kind == "ESC_TELEMETRY_1_TO_4":
-            rpm = [int(5400 + x) for x in rng.normal(0, 30, 4)]
+            rpm = [int(2400 + x) for x in rng.normal(0, 30, 4)]  # sim-m300 hover
             msg = m.MAVLink_esc_telemetry_1_to_4_message([40] * 4, [2400] * 4, [1000] * 4,
                                                          [0] * 4, rpm, [0] * 4)
         else:

@@ -19,6 +19,7 @@ from windd.core.dynamic_filter import FilterSchedule
 from windd.core.estimator import EstimatorParams
 from windd.core.observer import G0
 from windd.core.thrust import DirectThrust, PwmThrust, RpmThrust, ThrustModel
+from windd.mavlink.decode import InputLimits
 from windd.schema import ConfigError, load
 
 T = TypeVar("T")
@@ -138,6 +139,32 @@ class UncertaintyConfig:
 
 
 @dataclass(frozen=True)
+class LimitsConfig:
+    """Physical bounds: telemetry beyond them is refused as corrupt or spoofed, and a wind
+    estimate beyond them is never valid.
+
+    Inputs: ``accel_max_m_s2`` (|specific force|, m/s²: a multirotor's is thrust / mass plus
+    aerodynamic force / mass, 1 g in hover and at most its thrust-to-weight ratio — 2 to 4 g
+    for camera and survey airframes; raise it for a racer), ``accel_xy_max_m_s2`` (|body x|,
+    |body y| and downward body-z specific force, m/s²: thrust pulls along −z, so these carry
+    only drag and vibration), ``speed_max_m_s`` (|ground velocity|, m/s), ``rpm_margin``
+    (rotor speed up to ``thrust.rpm.rpm_max`` × this is accepted), ``pwm_margin`` (PWM up to
+    this share of the curve's range beyond ``pwm_min_us`` .. ``pwm_max_us``; 0 = output off is
+    accepted too).
+    Output: ``wind_h_max_m_s`` / ``wind_v_max_m_s`` (m/s), the largest horizontal speed and
+    |vertical| wind a valid estimate may have.
+    """
+
+    accel_max_m_s2: float = field(default=50.0, metadata={"gt": 0, "max": 1000})
+    accel_xy_max_m_s2: float = field(default=25.0, metadata={"gt": 0, "max": 1000})
+    speed_max_m_s: float = field(default=30.0, metadata={"gt": 0, "max": 300})
+    rpm_margin: float = field(default=1.25, metadata={"min": 1, "max": 10})
+    pwm_margin: float = field(default=0.25, metadata={"min": 0, "max": 2})
+    wind_h_max_m_s: float = field(default=40.0, metadata={"gt": 0, "max": 200})
+    wind_v_max_m_s: float = field(default=10.0, metadata={"gt": 0, "max": 100})
+
+
+@dataclass(frozen=True)
 class VehicleConfig:
     """What windd knows of an airframe (what a user would know of a real drone)."""
 
@@ -148,6 +175,7 @@ class VehicleConfig:
     observer: ObserverConfig = field(default_factory=ObserverConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
     model: str | None = field(default=None, metadata={"doc": "a path to a model file"})
     source: str = field(default="", metadata={"internal": True})
     """The file it was loaded from (set by the loader, not a YAML key)."""
@@ -192,7 +220,25 @@ class VehicleConfig:
             max_gap_s=f.max_gap_s,
             warmup_s=f.warmup_s,
             horizontal_input=self.observer.horizontal_input,
+            wind_h_max_m_s=self.limits.wind_h_max_m_s,
+            wind_v_max_m_s=self.limits.wind_v_max_m_s,
         )
+
+    def input_limits(self) -> InputLimits:
+        """The decoder's plausibility bounds for this airframe (see :class:`LimitsConfig`):
+        rotor speed against the thrust curve's ``rpm_max``, PWM against its curve's range."""
+        lim, t = self.limits, self.thrust
+        base = InputLimits()
+        rpm_max = t.rpm.rpm_scale * lim.rpm_margin if t.rpm is not None else base.rpm_max
+        if t.pwm is not None:
+            span = (t.pwm.pwm_max_us - t.pwm.pwm_min_us) * lim.pwm_margin
+            pwm_lo, pwm_hi = t.pwm.pwm_min_us - span, t.pwm.pwm_max_us + span
+        else:
+            pwm_lo, pwm_hi = base.pwm_min_us, base.pwm_max_us
+        return InputLimits(accel_max_m_s2=lim.accel_max_m_s2,
+                           accel_xy_max_m_s2=lim.accel_xy_max_m_s2,
+                           speed_max_m_s=lim.speed_max_m_s, rpm_max=rpm_max,
+                           pwm_min_us=pwm_lo, pwm_max_us=pwm_hi)
 
     def model_path(self) -> Path | None:
         """The model file, resolved against the vehicle file's folder."""

@@ -66,6 +66,26 @@ filter:
   # A gap (s) between usable samples longer than this restarts the estimator (default 0.5).
   max_gap_s: 0.5
 
+limits:
+  # Physical bounds. Telemetry beyond them is refused as corrupt or spoofed (counted as
+  # out_of_range); a wind beyond them is never valid (NaN in WIND_COV).
+  # |specific force| (HIGHRES_IMU), m/s²: thrust / mass + aerodynamic force / mass — 1 g in
+  # hover, at most the thrust-to-weight ratio in flight (default 50, about 5 g).
+  accel_max_m_s2: 50
+  # |body x|, |body y| and downward (+z) specific force, m/s²: thrust pulls along −z, so
+  # these carry only drag and vibration (default 25).
+  accel_xy_max_m_s2: 25
+  # |ground velocity| (LOCAL_POSITION_NED), m/s (default 30).
+  speed_max_m_s: 30
+  # Rotor speed accepted up to thrust.rpm.rpm_max × rpm_margin (default 1.25).
+  rpm_margin: 1.25
+  # PWM accepted up to this share of (pwm_max_us − pwm_min_us) beyond either end; 0 (output
+  # off) always (default 0.25).
+  pwm_margin: 0.25
+  # A valid wind estimate is at most this fast horizontally / vertically, m/s (40, 10).
+  wind_h_max_m_s: 40
+  wind_v_max_m_s: 10
+
 # The calibrated model (from windd calibrate), relative to this file. Without one, windd
 # reports the observer's force but no wind (every estimate invalid, NaN in WIND_COV).
 model: null

@@ -148,7 +148,7 @@ class Hover:
                 t // 1000, *r.normal(0, 0.02, 2), 0.3, 0, 0, 0).pack(mav))
             out.append(m.MAVLink_local_position_ned_message(
                 t // 1000, 0, 0, -10, *r.normal(0, 0.05, 3)).pack(mav))
-            rpm = [int(5400 + x) for x in r.normal(0, 30, 4)]
+            rpm = [int(2400 + x) for x in r.normal(0, 30, 4)]  # sim-m300 hover
             out.append(m.MAVLink_esc_telemetry_1_to_4_message(
                 [40] * 4, [2400] * 4, [1000] * 4, [0] * 4, rpm, [0] * 4).pack(mav))
             self.t_us += TICK_US

@@ -10,10 +10,13 @@ default the velocity added in the triangle passes through the same observer dyna
 (``lag_matching=True``) and both go through the dynamic filter together; with
 ``lag_matching=False`` the paper's form is used: filtered A_r plus the present velocity.
 
-Validity: a tick is valid when its inputs are usable, a model is loaded and the estimator
-has run for ``warmup_s`` since its last reset. The estimator resets on a REBOOT-flagged
-sample, on time going backwards, and on a gap of more than ``max_gap_s`` between usable
-samples. An unusable sample leaves every state untouched; nothing non-finite enters it.
+Validity: a tick is valid when its inputs are usable, a model is loaded, the estimator
+has run for ``warmup_s`` since its last reset and the wind is physically plausible (within
+``wind_h_max_m_s`` horizontally and ``wind_v_max_m_s`` vertically; beyond that it is flagged
+IMPLAUSIBLE and not valid, whatever the map extrapolated). The estimator resets on a
+REBOOT-flagged sample, on time going backwards, and on a gap of more than ``max_gap_s``
+between usable samples. An unusable sample leaves every state untouched; nothing
+non-finite enters it.
 """
 
 from __future__ import annotations
@@ -46,7 +49,8 @@ class ModelMismatchError(ValueError):
 
 
 class EstimateFlag(IntFlag):
-    """State of one estimate; ``valid`` ⇔ none of NO_MODEL, INPUT_INVALID, WARMING_UP."""
+    """State of one estimate; ``valid`` ⇔ none of NO_MODEL, INPUT_INVALID, WARMING_UP,
+    IMPLAUSIBLE."""
 
     OK = 0
     NO_MODEL = 1
@@ -56,9 +60,15 @@ class EstimateFlag(IntFlag):
     """Force outside the calibrated range: still reported, σ grown, flag set."""
     RESET = 16
     """This tick started the estimator afresh."""
+    IMPLAUSIBLE = 32
+    """The wind is beyond physical bounds (EstimatorParams.wind_h_max_m_s / wind_v_max_m_s)
+    or not finite: never valid."""
 
 
-_INVALIDATING = EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
+_INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
+                 | EstimateFlag.IMPLAUSIBLE)
+FORMS = (None, "vector", "scalar", "hybrid")
+"""Accepted values of EstimatorParams.form (None: the model's own)."""
 
 
 @dataclass(frozen=True)
@@ -78,6 +88,20 @@ class EstimatorParams:
     horizontal_input: str = "full"
     """"full": R (m a_imu + u_f e3), the paper's; "thrust-free": the horizontal force without
     the body-z component the thrust model enters (see observer.measured_force_batch)."""
+    wind_h_max_m_s: float = 40.0
+    """Largest plausible horizontal wind speed, m/s (a multirotor does not fly in more); a
+    larger estimate is flagged IMPLAUSIBLE, never valid."""
+    wind_v_max_m_s: float = 10.0
+    """Largest plausible |vertical wind|, m/s (strong thermals and downbursts reach a few m/s
+    near the ground); a larger estimate is flagged IMPLAUSIBLE, never valid."""
+
+    def __post_init__(self) -> None:
+        if self.form not in FORMS:
+            raise ValueError(f"form: expected one of {', '.join(map(str, FORMS[1:]))} (or "
+                             f"None for the model's own), got {self.form!r}")
+        if not (self.wind_h_max_m_s > 0 and self.wind_v_max_m_s > 0):
+            raise ValueError("wind_h_max_m_s and wind_v_max_m_s must be > 0, got "
+                             f"{self.wind_h_max_m_s!r}, {self.wind_v_max_m_s!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,8 +157,9 @@ class EstimateBatch:
 
 _REBOOT = int(SampleFlag.REBOOT)
 _BAD = int(_INVALIDATING)
-_RESET, _WARM, _NOMODEL, _EXTRAP = (int(f) for f in (
-    EstimateFlag.RESET, EstimateFlag.WARMING_UP, EstimateFlag.NO_MODEL, EstimateFlag.EXTRAPOLATED))
+_RESET, _WARM, _NOMODEL, _EXTRAP, _IMPLAUSIBLE = (int(f) for f in (
+    EstimateFlag.RESET, EstimateFlag.WARMING_UP, EstimateFlag.NO_MODEL, EstimateFlag.EXTRAPOLATED,
+    EstimateFlag.IMPLAUSIBLE))
 
 
 class WindEstimator:
@@ -244,6 +269,10 @@ class WindEstimator:
             air = y
         if model.range.outside1(cx, cy, fz):
             flags |= _EXTRAP
+        # "not <=" also catches NaN (an overflowed map or filter)
+        if (not math.hypot(wind[0], wind[1]) <= p.wind_h_max_m_s
+                or not abs(wind[2]) <= p.wind_v_max_m_s):
+            flags |= _IMPLAUSIBLE
         if flags & _BAD:
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
                             EstimateFlag(flags))
@@ -334,6 +363,10 @@ class WindEstimator:
                 w, a_rel = y + vel, y
             ext = model.range.outside(force_c)
             flags[idx[ext]] |= int(EstimateFlag.EXTRAPOLATED)
+            with np.errstate(invalid="ignore"):
+                implausible = ~((np.hypot(w[:, 0], w[:, 1]) <= p.wind_h_max_m_s)
+                                & (np.abs(w[:, 2]) <= p.wind_v_max_m_s))
+            flags[idx[implausible]] |= _IMPLAUSIBLE
             good = (flags[idx] & int(_INVALIDATING)) == 0
             gi = idx[good]
             wind[gi], air[gi] = w[good], a_rel[good]

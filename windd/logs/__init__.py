@@ -29,6 +29,7 @@ from typing import Any
 from windd.core.telemetry import TelemetryLog
 from windd.logs.errors import LogIssue, LogReadError, MissingStreamsError, UnknownFormatError
 from windd.logs.table import split_boots
+from windd.mavlink.decode import InputLimits
 
 __all__ = [
     "FORMATS",
@@ -88,14 +89,17 @@ def read_log_detailed(
     rotors: int | None = None,
     fmt: str | None = None,
     system_id: int | None = None,
+    limits: InputLimits | None = None,
 ) -> ReadResult:
     """Read any supported log; damage is listed in ``ReadResult.issues``. ``system_id``
-    (.tlog only): use only that vehicle's messages (None: all)."""
+    (.tlog only): use only that vehicle's messages (None: all); ``limits`` (.tlog only): the
+    decoder's plausibility bounds (None: the widest, :class:`InputLimits` defaults)."""
     fmt = fmt or detect_format(path)
     if fmt == "tlog":
         from windd.logs.tlog import read_tlog
 
-        r = read_tlog(path, thrust_source=thrust_source, rotors=rotors, system_id=system_id)
+        r = read_tlog(path, thrust_source=thrust_source, rotors=rotors, system_id=system_id,
+                      limits=limits)
         return ReadResult(r.log, fmt, r.issues, {"stats": r.stats})
     if fmt == "dataflash":
         from windd.logs.dataflash import read_dataflash
@@ -122,10 +126,12 @@ def read_log(
     rotors: int | None = None,
     fmt: str | None = None,
     system_id: int | None = None,
+    limits: InputLimits | None = None,
 ) -> TelemetryLog:
     """Read any supported log into a :class:`TelemetryLog`; raise :class:`LogReadError`
     (with ``partial`` and ``issues``) if the file is damaged anywhere."""
-    res = read_log_detailed(path, thrust_source, rotors=rotors, fmt=fmt, system_id=system_id)
+    res = read_log_detailed(path, thrust_source, rotors=rotors, fmt=fmt, system_id=system_id,
+                            limits=limits)
     if res.issues:
         first = res.issues[0]
         raise LogReadError(

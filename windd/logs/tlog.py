@@ -28,7 +28,7 @@ import numpy as np
 from windd.core.telemetry import AttitudeIn, ImuIn, TelemetryLog, ThrustIn, VelocityIn
 from windd.logs.errors import LogIssue
 from windd.logs.table import build_log, rows_to_array
-from windd.mavlink.decode import DecodeStats, MavlinkDecoder
+from windd.mavlink.decode import DecodeStats, InputLimits, MavlinkDecoder
 
 _V1, _V2 = 0xFE, 0xFD
 _MAGICS = (_V1, _V2)
@@ -87,6 +87,7 @@ def read_tlog(
     rotors: int | None = None,
     system_id: int | None = None,
     dialect: ModuleType | None = None,
+    limits: InputLimits | None = None,
 ) -> TlogResult:
     """Read a .tlog. See :func:`windd.logs.read_log` for the arguments' meaning.
 
@@ -97,7 +98,8 @@ def read_tlog(
     data = Path(path).read_bytes()
     mav = mod.MAVLink(None)
     mav.robust_parsing = True
-    decoder = MavlinkDecoder(thrust_source=thrust_source, rotors=rotors, system_id=system_id)
+    decoder = MavlinkDecoder(thrust_source=thrust_source, rotors=rotors, system_id=system_id,
+                             limits=limits)
     used = decoder.used_types
     wanted = {msg_id for msg_id, cls in mod.mavlink_map.items() if cls.msgname in used}
     wanted.add(291)  # ESC_STATUS, decoded when the dialect defines it

@@ -9,7 +9,8 @@ logs by the .tlog reader, so the hot path is plain attribute access and comparis
 Inputs (frames and units as DESIGN.md):
 
 * ``ATTITUDE`` roll/pitch/yaw rad → quaternion (w, x, y, z) FRD→NED via
-  :func:`windd.core.frames.euler_to_quat`; ``ATTITUDE_QUATERNION`` q1..q4 (normalised).
+  :func:`windd.core.frames.euler_to_quat` (an unwrapped yaw is wrapped,
+  :data:`YAW_MAX_RAD`); ``ATTITUDE_QUATERNION`` q1..q4 (normalised).
   While ``ATTITUDE_QUATERNION`` flows (one accepted within :data:`QUAT_FRESH_US` of an
   ``ATTITUDE``'s time), ``ATTITUDE`` is "superseded" (both describe the same estimate; the
   quaternion has no gimbal-lock singularity); when the quaternions stop, ``ATTITUDE`` is
@@ -52,6 +53,11 @@ next ``confirm_jumps`` messages of the true one (found by fuzzing: three agreein
 1000 s ahead used to leave the attitude stream rejected, and the ESC stamps 1000 s ahead,
 for good).
 
+Plausibility: every value must lie within the physical bounds of :class:`InputLimits`
+(acceleration, speed, rotor speed, PWM range); the daemon and replay pass the vehicle's own
+(rotor speed against its ``rpm_max``, the PWM range of its curve), so a spoofed or corrupted
+frame that is CRC-valid but physically absurd never reaches the estimator.
+
 Nothing non-finite leaves the decoder. Rejection kinds (:data:`REJECT_KINDS`) are counted
 in :class:`DecodeStats`.
 """
@@ -86,21 +92,42 @@ QUAT_NORM_TOL = 0.01
 """Largest accepted | |q| − 1 | of an ATTITUDE_QUATERNION (dimensionless)."""
 QUAT_FRESH_US = 500_000
 """An ``ATTITUDE_QUATERNION`` this recent (µs) supersedes ``ATTITUDE``."""
-ACCEL_MAX_MS2 = 400.0
-"""Largest accepted |specific force| component, m/s² (≈ 40 g; IMUs clip at 16–32 g)."""
-VEL_MAX_MS = 150.0
-"""Largest accepted |velocity| component, m/s."""
-RPM_MAX = 100_000.0
-"""Largest accepted rotor speed, rev/min (rpm < 0 is rejected too)."""
-PWM_MIN_US, PWM_MAX_US = 400, 2600
-"""Accepted PWM pulse range, µs; 0 (output off) is accepted as well."""
+YAW_MAX_RAD = 64 * 2 * math.pi
+"""Largest accepted |ATTITUDE.yaw|, rad. Yaw is periodic: an autopilot that reports it
+unwrapped (beyond ±π, ±2π) is wrapped into (−π, π]; beyond 64 turns float32 has lost the
+precision of a heading, so larger values are refused as ``out_of_range``."""
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Physical bounds of the decoded inputs; a message beyond them is ``out_of_range``.
+
+    ``accel_max_m_s2``: largest |specific force| (HIGHRES_IMU, m/s², 3-D magnitude);
+    ``accel_xy_max_m_s2``: largest |body x| and |body y| specific force, and largest
+    downward (+z) one (m/s²: a multirotor's thrust pulls along −z, so x, y and +z carry only
+    aerodynamic force and vibration);
+    ``speed_max_m_s``: largest |ground velocity| (LOCAL_POSITION_NED, m/s, 3-D magnitude);
+    ``rpm_max``: largest rotor speed (rev/min; negative is refused too);
+    ``pwm_min_us`` / ``pwm_max_us``: accepted servo pulse range (µs; 0 = output off is
+    accepted as well). The defaults are the widest any airframe needs (log readers without a
+    vehicle); the daemon and replay use the vehicle's own (``VehicleConfig.input_limits``).
+    """
+
+    accel_max_m_s2: float = 400.0
+    accel_xy_max_m_s2: float = 400.0
+    speed_max_m_s: float = 150.0
+    rpm_max: float = 100_000.0
+    pwm_min_us: float = 400.0
+    pwm_max_us: float = 2600.0
+
+
 REBOOT_BACKSTEP_US = 1_000_000
 """A stream's time stepping back by more than this (µs) is an autopilot reboot."""
 TIME_AHEAD_US = 1_000_000
 """How far (µs) past the daemon's estimate of the autopilot's present time a timestamp may
 lie (the daemon's ``horizon_us`` margin)."""
 
-_TWO_PI = 2.0 * math.pi + 1e-3
+_2PI = 2.0 * math.pi
 _PI = math.pi + 1e-3
 _HALF_PI = 0.5 * math.pi + 1e-3
 _ACCEL_BITS = 0b111
@@ -181,6 +208,7 @@ class MavlinkDecoder:
         rotors: int | None = None,
         system_id: int | None = None,
         confirm_jumps: int = 1,
+        limits: InputLimits | None = None,
     ) -> None:
         if thrust_source not in _THRUST_SOURCES:
             raise ValueError(
@@ -194,6 +222,13 @@ class MavlinkDecoder:
         if confirm_jumps < 1:
             raise ValueError(f"confirm_jumps must be >= 1, not {confirm_jumps}")
         self.confirm_jumps = confirm_jumps
+        self.limits = limits or InputLimits()
+        lim = self.limits
+        self._acc2 = lim.accel_max_m_s2 ** 2
+        self._acc_xy = lim.accel_xy_max_m_s2
+        self._vel2 = lim.speed_max_m_s ** 2
+        self._rpm_max = lim.rpm_max
+        self._pwm_lo, self._pwm_hi = lim.pwm_min_us, lim.pwm_max_us
         self.horizon_us: int | None = None
         """Latest plausible autopilot time (µs) now; None = no limit (set by the caller)."""
         self.stats = DecodeStats()
@@ -324,9 +359,11 @@ class MavlinkDecoder:
             self._reject("superseded", mtype)
             return None
         r, p, y = msg.roll, msg.pitch, msg.yaw
-        if not (abs(r) <= _PI and abs(p) <= _HALF_PI and abs(y) <= _TWO_PI):
+        if not (abs(r) <= _PI and abs(p) <= _HALF_PI and abs(y) <= YAW_MAX_RAD):
             self._reject(_classify((r, p, y)), mtype)
             return None
+        if not -_PI <= y <= _PI:
+            y = math.remainder(y, _2PI)
         if not self._check_time(t, self._t_att, mtype):
             return None
         self._t_att = t
@@ -358,7 +395,9 @@ class MavlinkDecoder:
             self._reject("no_accel", mtype)
             return None
         ax, ay, az = msg.xacc, msg.yacc, msg.zacc
-        if not (abs(ax) <= ACCEL_MAX_MS2 and abs(ay) <= ACCEL_MAX_MS2 and abs(az) <= ACCEL_MAX_MS2):
+        xy = self._acc_xy
+        if not (ax * ax + ay * ay + az * az <= self._acc2 and abs(ax) <= xy and abs(ay) <= xy
+                and az <= xy):
             self._reject(_classify((ax, ay, az)), mtype)
             return None
         t = msg.time_usec
@@ -371,7 +410,7 @@ class MavlinkDecoder:
 
     def _local_position(self, msg: Any, mtype: str) -> VelocityIn | None:
         vx, vy, vz = msg.vx, msg.vy, msg.vz
-        if not (abs(vx) <= VEL_MAX_MS and abs(vy) <= VEL_MAX_MS and abs(vz) <= VEL_MAX_MS):
+        if not vx * vx + vy * vy + vz * vz <= self._vel2:
             self._reject(_classify((vx, vy, vz)), mtype)
             return None
         t = msg.time_boot_ms * 1000
@@ -408,8 +447,9 @@ class MavlinkDecoder:
             self._reject("ignored", mtype)
             return None
         vals = [float(v) for v in rpm[:n]]
+        hi = self._rpm_max
         for v in vals:
-            if not 0.0 <= v <= RPM_MAX:
+            if not 0.0 <= v <= hi:
                 self._reject(_classify(vals), mtype)
                 return None
         if not self._check_time(t, self._t_rpm, mtype, allow_equal=True, own_time=own_time):
@@ -432,8 +472,9 @@ class MavlinkDecoder:
             return None
         names = _SERVO_FIELDS[: self.rotors] if self.rotors is not None else _SERVO_FIELDS
         vals = tuple(float(getattr(msg, name, 0)) for name in names)
+        lo, hi = self._pwm_lo, self._pwm_hi
         for v in vals:
-            if v != 0.0 and not PWM_MIN_US <= v <= PWM_MAX_US:
+            if v != 0.0 and not lo <= v <= hi:
                 self._reject("out_of_range", mtype)
                 return None
         t = msg.time_usec

@@ -103,7 +103,8 @@ class Daemon:
         self.decoder = MavlinkDecoder(thrust_source=self.vehicle.thrust.source,
                                       rotors=self.vehicle.rotors,
                                       system_id=cfg.autopilot.system_id,
-                                      confirm_jumps=TIME_JUMP_CONFIRM)
+                                      confirm_jumps=TIME_JUMP_CONFIRM,
+                                      limits=self.vehicle.input_limits())
         self.clock = AutopilotClock()
         self.identity = Identity(cfg.autopilot.system_id)
         self.target_component = cfg.autopilot.component_id or 1
@@ -431,7 +432,7 @@ class Daemon:
         for f in SampleFlag:
             if f and sflags & f:
                 r[f.name or str(int(f))] += 1
-        for f in (EstimateFlag.NO_MODEL, EstimateFlag.WARMING_UP):
+        for f in (EstimateFlag.NO_MODEL, EstimateFlag.WARMING_UP, EstimateFlag.IMPLAUSIBLE):
             if eflags & f:
                 r[f.name or str(int(f))] += 1
 
