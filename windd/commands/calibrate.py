@@ -9,9 +9,10 @@ Each ``--log`` pairs with the ``--truth`` after it: a CSV ``time_s,wind_n,wind_e
 windows of WINDOW_S s, estimated together with the map from legs flown in several headings
 and speeds (the plan of ``windd plan-calibration``); a pattern that cannot separate the wind
 from the airspeed (one heading only, no opposite legs, one yaw) is refused (exit 65) with
-what to add. Exit codes: 0 ok, 2 usage, 65 bad
-data (truth columns, coverage, no steady segments, damaged log), 66 missing file, 78 bad
-vehicle file.
+what to add. A damaged log (truncated, corrupt records, unparsable rows) is used for what
+could be read, with a warning saying what was skipped. Exit codes: 0 ok, 2 usage, 65 bad
+data (truth columns, coverage, no steady segments, a log with a stream missing), 66 missing
+file, 78 bad vehicle file.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 from pathlib import Path
 
 from windd.evaluation.errors import EX_DATAERR, EX_NOINPUT, InputDataError
@@ -74,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from windd.calib.segments import SegmentParams
     from windd.config import load_vehicle
     from windd.logs import LogReadError
+    from windd.logs.errors import LogDamageWarning
     from windd.model_file import save_model
 
     vehicle = load_vehicle(args.vehicle)
@@ -86,7 +89,14 @@ def run(args: argparse.Namespace) -> int:
     opts = CalibrationOptions(segments=seg, form=args.form, noise_pass=not args.no_noise_pass,
                               align_logs=not args.no_align_logs, cv=args.cv)
     try:
-        result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LogDamageWarning)
+            result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts)
+        for w in caught:
+            if issubclass(w.category, LogDamageWarning):
+                print(f"windd calibrate: warning: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     except FileNotFoundError as exc:
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_NOINPUT

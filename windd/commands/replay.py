@@ -14,7 +14,11 @@ hover as ``windd trim start``/``finish`` would on the running daemon: the trim i
 bounded and applied from the end of the mark on (with ``--config``, by the config's
 ``bias_trim`` limits); DIR/trims.json says what was applied or why not. The trim applies to
 windd's estimate (estimates.csv), not to the ``--variant`` estimators.
-Exit codes: 0 ok, 2 usage, 65 bad data, 66 missing file, 78 configuration.
+A damaged log (truncated, corrupt records, unparsable rows) is replayed for what could be
+read, with a warning saying what was skipped (metrics.json ``skipped``, ``warnings``); more
+than 20 % invalid ticks is a warning naming why (metrics.json ``invalid``, ``warnings``).
+Exit codes: 0 ok (warnings on stderr), 2 usage, 65 bad data (a stream missing, truth not
+covering the log), 66 missing file, 78 configuration.
 """
 
 from __future__ import annotations

@@ -29,9 +29,10 @@ from windd.core.frames import direction_from_deg_batch
 from windd.core.telemetry import SampleBatch, TelemetryLog
 from windd.core.wind_model import WindModel
 from windd.evaluation.errors import TruthError
+from windd.evaluation.invalid import invalid_summary, invalid_warning, rejection_note
 from windd.evaluation.metrics import metrics_by_level, wind_metrics
 from windd.evaluation.progress import Progress
-from windd.evaluation.run import align_log, read_vehicle_log
+from windd.evaluation.run import align_log, read_vehicle_log_detailed
 from windd.evaluation.trim_replay import TrimMark, estimate_with_trims
 from windd.evaluation.truth import Truth
 from windd.evaluation.variants import EstimatorVariant
@@ -61,6 +62,10 @@ class ReplayResult:
     warnings: list[str] = field(default_factory=list)
     trims: list[dict[str, Any]] = field(default_factory=list)
     """One entry per ``--bias-trim`` mark (:meth:`AppliedTrim.as_dict`)."""
+    invalid: dict[str, Any] = field(default_factory=dict)
+    """Share of invalid ticks and why (:func:`windd.evaluation.invalid.invalid_summary`)."""
+    skipped: list[str] = field(default_factory=list)
+    """Damage in the log that was skipped (position: what), if the log was damaged."""
 
 
 def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindModel | None,
@@ -72,13 +77,25 @@ def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindMo
     thrust source and rotor count). ``trims``: still-air hovers the operator marked, applied
     as the daemon's bias trim does (:mod:`windd.evaluation.trim_replay`; needs a model).
     Raises :class:`TruthError` when the truth overlaps no valid tick; partial overlap is
-    scored on the overlap and noted in ``warnings``."""
+    scored on the overlap and noted in ``warnings``. A damaged log is replayed for what could
+    be read (``skipped`` and ``warnings`` say what was not); more than
+    :data:`~windd.evaluation.invalid.INVALID_WARN_SHARE` invalid ticks is a warning naming
+    the reasons (``invalid``)."""
     prog = progress or Progress(enabled=False)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    notes: list[str] = []
+    skipped: list[str] = []
+    stats = None
     if not isinstance(log, TelemetryLog):
         with prog.stage(f"decoding {Path(log).name}", 0.0, 0.75):
-            log = read_vehicle_log(log, vehicle)
+            read = read_vehicle_log_detailed(log, vehicle)
+        log, stats = read.log, read.extra.get("stats")
+        if read.issues:
+            from windd.logs.errors import LogDamageWarning
+
+            skipped = [str(i) for i in read.issues]
+            notes.append(str(LogDamageWarning(log.source, read.issues)))
     timings["read_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     with prog.stage("aligning ticks", 0.75, 0.8):
@@ -96,7 +113,11 @@ def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindMo
             est = WindEstimator(params, model).run_batch(samples)
     timings["estimate_s"] = time.perf_counter() - t2
     res = ReplayResult(log.source, samples, est, timings=timings,
-                       trims=[a.as_dict() for a in applied])
+                       trims=[a.as_dict() for a in applied], warnings=notes, skipped=skipped)
+    res.invalid = invalid_summary(samples.flags, est.flags, est.valid)
+    why = invalid_warning(res.invalid, rejection_note(stats))
+    if why:
+        res.warnings.append(why)
     for a in applied:
         if not a.result.accepted or a.from_us is None:
             res.warnings.append(f"bias trim {a.mark.start_s:g}:{a.mark.end_s:g} s not applied: "
@@ -147,6 +168,8 @@ def score(res: ReplayResult, vertical_truth: bool = True, min_dir_speed_m_s: flo
         "variants_by_speed_level": {name: metrics_by_level(w, tw, mask=m, **kw)
                                     for name, w in res.variants.items()},
         "bias_trims": res.trims,
+        "invalid": res.invalid,
+        "skipped": res.skipped,
         "warnings": res.warnings,
     }
     return out

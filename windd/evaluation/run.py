@@ -10,8 +10,10 @@ aligner fed the same messages); estimation is :meth:`WindEstimator.run_batch` (e
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,15 +24,35 @@ from windd.core.telemetry import SampleBatch, SampleFlag, TelemetryLog
 from windd.core.wind_model import WindModel
 from windd.logs.table import boot_index
 
+if TYPE_CHECKING:
+    from windd.logs import ReadResult
+
+
+def read_vehicle_log_detailed(path: str | Path, vehicle: VehicleConfig) -> ReadResult:
+    """:func:`windd.logs.read_log_detailed` with the vehicle's thrust source, rotor count and
+    input limits: the log, the damage met (``issues``) and the format's extras (``.tlog``:
+    the decoder's counters in ``extra["stats"]``)."""
+    from windd.logs import read_log_detailed
+
+    return read_log_detailed(path, thrust_source=vehicle.thrust.source, rotors=vehicle.rotors,
+                             limits=vehicle.input_limits())
+
 
 def read_vehicle_log(path: str | Path, vehicle: VehicleConfig) -> TelemetryLog:
-    """Read any supported log with the vehicle's thrust source and rotor count.
+    """Read any supported log with the vehicle's thrust source, rotor count and input limits.
 
-    Raises ``FileNotFoundError`` (missing file) or :class:`windd.logs.LogReadError`.
+    A damaged log (truncated, corrupt records, unparsable rows) gives what could be read and a
+    :class:`~windd.logs.errors.LogDamageWarning` (``warnings.warn``) saying what was skipped:
+    replay and calibration use the readable part, and their commands report the warning.
+    Raises ``FileNotFoundError`` (missing file) or :class:`windd.logs.LogReadError` when
+    nothing usable is left (a required stream missing, an unknown format).
     """
-    from windd.logs import read_log
+    from windd.logs.errors import LogDamageWarning
 
-    return read_log(path, thrust_source=vehicle.thrust.source, rotors=vehicle.rotors)
+    res = read_vehicle_log_detailed(path, vehicle)
+    if res.issues:
+        warnings.warn(LogDamageWarning(str(path), res.issues), stacklevel=2)
+    return res.log
 
 
 def _boots(log: TelemetryLog) -> list[TelemetryLog]:

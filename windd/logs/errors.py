@@ -67,5 +67,19 @@ class MissingStreamsError(LogReadError):
         super().__init__(path, f"missing {', '.join(missing)} stream(s): {detail}", partial=partial)
 
 
+class LogDamageWarning(UserWarning):
+    """A damaged log was used for what could be read; the message names the file, how many
+    issues were met and the first few (what was skipped)."""
+
+    def __init__(self, path: str, issues: list[LogIssue], shown: int = 3) -> None:
+        self.path = str(path)
+        self.issues = list(issues)
+        n = len(self.issues)
+        head = "; ".join(str(i) for i in self.issues[:shown])
+        more = f"; and {n - shown} more" if n > shown else ""
+        super().__init__(f"{self.path}: damaged log, used what was readable — {n} "
+                         f"issue{'s' if n != 1 else ''} skipped: {head}{more}")
+
+
 class UnknownFormatError(LogReadError):
     """The file is not a log format windd reads."""
