@@ -42,7 +42,7 @@ def build(out: Path, full: bool, seed: int, workdir: Path) -> None:
         sources.append((d / "flight.tlog", d / "truth.csv"))
     model = calibrate(vehicle, sources).model
     model.meta.update(scenarios=scenarios, seed=seed, made_by="tools/make_demo_model.py")
-    save_model(model, out)
+    save_model(model, out, fingerprint=vehicle.fingerprint())
     print(f"{model.meta['n_points']} points -> {out} (form {model.form}, CV RMS per axis "
           f"{model.meta['cv_rms_h_vector']:.3f} m/s vector / "
           f"{model.meta['cv_rms_h_scalar']:.3f} m/s scalar, vertical "

@@ -240,6 +240,26 @@ class VehicleConfig:
                            speed_max_m_s=lim.speed_max_m_s, rpm_max=rpm_max,
                            pwm_min_us=pwm_lo, pwm_max_us=pwm_hi)
 
+    def fingerprint(self) -> dict[str, object]:
+        """What a calibration depends on, keyed by the vehicle file's key paths: mass, rotor
+        count, thrust source and the curve of that source, observer gains (kg/s, per axis),
+        tick rate and horizontal input. Stored in models (:mod:`windd.model_file`), which
+        refuse a vehicle file whose values differ."""
+        t = self.thrust
+        fp: dict[str, object] = {
+            "mass_kg": self.mass_kg, "rotors": self.rotors, "thrust.source": t.source,
+            "observer.gain_kg_s": list(self.gains_kg_s), "filter.rate_hz": self.filter.rate_hz,
+            "observer.horizontal_input": self.observer.horizontal_input,
+        }
+        if t.source == "rpm" and t.rpm is not None:
+            fp["thrust.rpm.coefficients_n"] = list(t.rpm.coefficients_n)
+            fp["thrust.rpm.rpm_max"] = t.rpm.rpm_scale
+        elif t.source == "pwm" and t.pwm is not None:
+            fp["thrust.pwm.coefficients_n"] = list(t.pwm.coefficients_n)
+            fp["thrust.pwm.pwm_min_us"] = t.pwm.pwm_min_us
+            fp["thrust.pwm.pwm_max_us"] = t.pwm.pwm_max_us
+        return fp
+
     def model_path(self) -> Path | None:
         """The model file, resolved against the vehicle file's folder."""
         if self.model is None:

@@ -6,16 +6,27 @@ version, the windd version, the vehicle name, λ, K, J, σ tables, training rang
 scores and the creation time. Loading rebuilds the TPS exactly from the training data and λ.
 Pickles are never loaded. Writing is atomic (temporary file, then rename), so a reader
 never sees half a model.
+
+The vehicle fingerprint (``meta["vehicle_fingerprint"]``, :meth:`windd.config.
+VehicleConfig.fingerprint`) records what the calibration depended on — mass, rotor count,
+thrust source and curve, observer gains, tick rate, horizontal input — keyed by the vehicle
+file's own key paths. Loading with a fingerprint refuses a model whose recorded values
+differ, naming each key; a model without one (written before it was recorded) is loaded
+with a warning that the fit is unchecked.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
+import warnings
 import zipfile
+from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,17 +34,51 @@ from windd import __version__
 from windd.core.wind_model import READABLE_SCHEMA_VERSIONS, WindModel, model_from_arrays
 
 FORMAT = "windd-model"
+FINGERPRINT = "vehicle_fingerprint"
+"""The meta key of the vehicle fingerprint."""
 
 
 class ModelFileError(ValueError):
     """A model file that cannot be used; the message names the file and the reason."""
 
 
-def save_model(model: WindModel, path: str | Path, created: datetime | None = None) -> Path:
-    """Write ``model`` to ``path`` (``.npz``); returns the path written."""
+class ModelFingerprintWarning(UserWarning):
+    """A model without a vehicle fingerprint: whether it fits the vehicle file is unknown."""
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, bool | str) or isinstance(b, bool | str) or a is None or b is None:
+        return a == b
+    try:
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+    except (TypeError, ValueError):
+        return a == b
+
+
+def fingerprint_mismatches(stored: Mapping[str, Any], current: Mapping[str, Any]
+                           ) -> list[str]:
+    """``"KEY: VALUE in the model, VALUE in the vehicle file"`` for each key whose values
+    differ (numbers to a relative 1e-9); keys on one side only count as differing."""
+    out = []
+    for key in sorted(set(stored) | set(current)):
+        a, b = stored.get(key, "(absent)"), current.get(key, "(absent)")
+        if not _same(a, b):
+            out.append(f"{key}: {a} in the model, {b} in the vehicle file")
+    return out
+
+
+def save_model(model: WindModel, path: str | Path, created: datetime | None = None,
+               fingerprint: Mapping[str, Any] | None = None) -> Path:
+    """Write ``model`` to ``path`` (``.npz``); returns the path written. ``fingerprint``
+    (:meth:`windd.config.VehicleConfig.fingerprint` of the calibrated vehicle) is recorded
+    in the meta; without it the model's own (if any) is kept."""
     path = Path(path)
     arrays, meta = model.to_arrays()
     meta = dict(meta)
+    if fingerprint is not None:
+        meta[FINGERPRINT] = dict(fingerprint)
     meta.update(
         format=FORMAT,
         windd_version=__version__,
@@ -50,6 +95,9 @@ def save_model(model: WindModel, path: str | Path, created: datetime | None = No
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".model-", suffix=".npz", dir=path.parent)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # as open() would: the daemon's user must read it
         with os.fdopen(fd, "wb") as fh:
             np.savez(fh, **payload)
         os.replace(tmp, path)
@@ -59,9 +107,14 @@ def save_model(model: WindModel, path: str | Path, created: datetime | None = No
     return path
 
 
-def load_model(path: str | Path, vehicle: str | None = None) -> WindModel:
+def load_model(path: str | Path, vehicle: str | None = None,
+               fingerprint: Mapping[str, Any] | None = None,
+               warn: Callable[[str], None] | None = None) -> WindModel:
     """Read a model file; refuse it (:class:`ModelFileError`) when it is truncated or
-    corrupt, of another schema version, or (``vehicle`` given) made for another vehicle."""
+    corrupt, of another schema version, (``vehicle`` given) made for another vehicle, or
+    (``fingerprint`` given) calibrated with other vehicle values than ``fingerprint``'s — the
+    message names every key that differs. A model without a fingerprint is loaded, and
+    ``warn(text)`` says so (default: a :class:`ModelFingerprintWarning`)."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as npz:
@@ -91,6 +144,24 @@ def load_model(path: str | Path, vehicle: str | None = None) -> WindModel:
             f"{path}: model was calibrated for vehicle {meta.get('vehicle')!r}, "
             f"not {vehicle!r}"
         )
+    if fingerprint is not None:
+        stored = meta.get(FINGERPRINT)
+        if stored is None:
+            text = (f"{path}: the model records no vehicle fingerprint (made before windd "
+                    f"recorded one), so whether it fits this vehicle file (mass, thrust curve, "
+                    f"rotors, observer gains, tick rate, horizontal input) is unchecked; "
+                    f"recalibrate to have it checked")
+            if warn is not None:
+                warn(text)
+            else:
+                warnings.warn(ModelFingerprintWarning(text), stacklevel=2)
+        else:
+            diff = fingerprint_mismatches(stored, fingerprint)
+            if diff:
+                raise ModelFileError(
+                    f"{path}: the model was calibrated with other vehicle values than the "
+                    f"vehicle file's — {'; '.join(diff)}; recalibrate, or use the vehicle "
+                    f"file the model was made with")
     try:
         return model_from_arrays(arrays, meta)
     except ValueError as exc:

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             raise
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_USAGE
-    path = save_model(result.model, args.out)
+    path = save_model(result.model, args.out, fingerprint=vehicle.fingerprint())
     m = result.model
     print(f"wrote {path}: {len(result.points)} points from {len(result.logs)} log(s), form "
           f"{m.form}, λ scalar {m.scalar.smoothing:g} / vector {m.vector.smoothing:g}, "

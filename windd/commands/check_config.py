@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from windd.config import load_vehicle
 from windd.model_file import load_model
@@ -25,7 +26,8 @@ def run(args: argparse.Namespace) -> int:
           f"{cfg.mass_kg / k[2]:.2f} s, {cfg.filter.rate_hz:g} Hz")
     path = args.model or cfg.model_path()
     if path:
-        m = load_model(path, vehicle=cfg.name)
+        m = load_model(path, vehicle=cfg.name, fingerprint=cfg.fingerprint(),
+                       warn=lambda t: print(f"warning: {t}", file=sys.stderr))
         print(f"model {path}: {m.meta.get('n_points')} points, form {m.form}, "
               f"λ {m.vector.smoothing:g}/{m.scalar.smoothing:g}, vertical degree "
               f"{m.vertical.degree}, made {m.meta.get('created')}")

@@ -90,7 +90,9 @@ def run(args: argparse.Namespace) -> int:
     vehicle = load_vehicle(vpath)
     if mpath is None and vehicle.model_path() is not None:
         mpath = str(vehicle.model_path())
-    model = load_model(mpath, vehicle=vehicle.name) if mpath else None
+    model = load_model(mpath, vehicle=vehicle.name, fingerprint=vehicle.fingerprint(),
+                       warn=lambda t: print(f"windd replay: warning: {t}", file=sys.stderr)
+                       ) if mpath else None
     if model is None:
         print("windd replay: no model (give --model or a vehicle file with 'model'); "
               "estimates will be invalid, only observer forces are computed", file=sys.stderr)

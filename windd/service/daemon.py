@@ -93,7 +93,10 @@ class Daemon:
         self.vehicle = vehicle or load_vehicle(vpath)  # type: ignore[arg-type]
         mpath = cfg.resolve(cfg.model) if cfg.model else self.vehicle.model_path()
         self.model_path = Path(mpath) if mpath else None
-        model = load_model(self.model_path, vehicle=self.vehicle.name) if mpath else None
+        model = load_model(self.model_path, vehicle=self.vehicle.name,
+                           fingerprint=self.vehicle.fingerprint(),
+                           warn=lambda text: self.log.warning("model_unchecked", detail=text)
+                           ) if mpath else None
         self.estimator = WindEstimator(self.vehicle.estimator_params(), model)
         self.rate_hz = self.vehicle.filter.rate_hz
         self.aligner = TickAligner(cfg.max_age.aligner_params(),
