@@ -276,8 +276,26 @@ class VehicleConfig:
                                   f"0 < gain <= mass × rate = {limit:g} kg/s (a stable step)", k)
 
 
+def _refuse_duplicate_keys(node: yaml.Node | None, path: str) -> None:
+    """A key given twice in one mapping is refused (PyYAML would keep the last silently)."""
+    if isinstance(node, yaml.MappingNode):
+        seen: dict[object, int] = {}
+        for k, v in node.value:
+            key = k.value if isinstance(k, yaml.ScalarNode) else str(k)
+            sub = f"{path}.{key}" if path else str(key)
+            if key in seen:
+                raise ConfigError(sub, f"a key given once (also at line {seen[key]}, here at "
+                                       f"line {k.start_mark.line + 1})")
+            seen[key] = k.start_mark.line + 1
+            _refuse_duplicate_keys(v, sub)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, v in enumerate(node.value):
+            _refuse_duplicate_keys(v, f"{path}[{i}]")
+
+
 def read_yaml(path: str | Path) -> object:
-    """Parse a YAML file; unreadable files and syntax errors become :class:`ConfigError`."""
+    """Parse a YAML file; unreadable files, syntax errors and keys given twice in one mapping
+    become :class:`ConfigError` (naming the key's path)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -286,7 +304,11 @@ def read_yaml(path: str | Path) -> object:
     except UnicodeDecodeError:
         raise ConfigError(str(p), "a UTF-8 text file") from None
     try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        _refuse_duplicate_keys(node, "")
         return yaml.safe_load(text)
+    except ConfigError as exc:
+        raise exc.with_source(str(p)) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

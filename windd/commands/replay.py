@@ -60,11 +60,12 @@ def resolve_inputs(args: argparse.Namespace) -> tuple[str, str | None]:
     """(vehicle path, model path or None) from --vehicle/--model, else the daemon config."""
     vehicle, model = args.vehicle, args.model
     if args.config and (vehicle is None or model is None):
-        from windd.evaluation.daemon_config import vehicle_and_model
+        # The daemon's own loader: a config the daemon would refuse is refused here too.
+        from windd.service.config import load_daemon_config
 
-        cv, cm = vehicle_and_model(args.config)
-        vehicle = vehicle or cv
-        model = model or cm
+        cfg = load_daemon_config(args.config)
+        vehicle = vehicle or str(cfg.resolve(cfg.vehicle))
+        model = model or (str(cfg.resolve(cfg.model)) if cfg.model else None)
     if vehicle is None:
         from windd.schema import ConfigError
 
@@ -115,9 +116,9 @@ def run(args: argparse.Namespace) -> int:
         return EX_USAGE
     trim_params = None
     if marks and args.config:
-        from windd.service.config import load_config
+        from windd.service.config import load_daemon_config
 
-        trim_params = load_config(args.config).bias_trim.params()
+        trim_params = load_daemon_config(args.config).bias_trim.params()
     prog = Progress(enabled=True if args.progress else None, label="replay ")
     try:
         truth = load_truth(args.truth) if args.truth else None

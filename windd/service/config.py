@@ -100,13 +100,15 @@ class OutputConfig:
     """What the daemon sends, and how often."""
 
     wind_cov_hz: float = field(default=10.0, metadata={"gt": 0, "max": 1000})
-    """WIND_COV rate to the autopilot and every GCS output (a divisor of the tick rate)."""
+    """WIND_COV rate to the autopilot and every GCS output; it must divide the vehicle's tick
+    rate (50 Hz: 50, 25, 10, 5, 1, ...), anything else is refused."""
     to_autopilot: bool = True
     wind: bool = False
     """Also send ArduPilot's WIND (id 168, direction *from*) with every valid WIND_COV."""
     external_wind_estimate: bool = False
     """Send MAV_CMD_EXTERNAL_WIND_ESTIMATE to the autopilot (its EKF may use it)."""
     external_wind_hz: float = field(default=1.0, metadata={"gt": 0, "max": 50})
+    """MAV_CMD_EXTERNAL_WIND_ESTIMATE rate; it must divide the tick rate as well."""
     heartbeat_hz: float = field(default=1.0, metadata={"gt": 0, "max": 10})
 
 
@@ -213,6 +215,19 @@ class DaemonConfig:
 
 def _check(fn: object) -> None:
     fn()  # type: ignore[operator]
+
+
+def ticks_per_output(rate_hz: float, out_hz: float, key: str, source: str = "") -> int:
+    """Ticks between two outputs at ``out_hz`` on a ``rate_hz`` ticker; an output rate that
+    does not divide the tick rate is refused (:class:`ConfigError` naming ``key``) rather
+    than rounded to another rate."""
+    n = rate_hz / out_hz
+    k = round(n)
+    if k < 1 or abs(n - k) > 1e-9 * n:
+        ok = ", ".join(f"{rate_hz / d:g}" for d in (1, 2, 5, 10) if rate_hz / d >= 0.1)
+        raise ConfigError(key, f"a rate that divides the vehicle's tick rate {rate_hz:g} Hz "
+                               f"({ok}, ... Hz)", out_hz, source)
+    return k
 
 
 def load_daemon_config(path: str | Path) -> DaemonConfig:

@@ -43,7 +43,7 @@ from windd.mavlink.wind_messages import encode_external_wind_estimate, encode_wi
 from windd.model_file import load_model
 from windd.schema import ConfigError
 from windd.service.clock import AutopilotClock
-from windd.service.config import DaemonConfig
+from windd.service.config import DaemonConfig, ticks_per_output
 from windd.service.control import ControlServer
 from windd.service.links import (
     COMPANION_COMPONENT,
@@ -128,8 +128,10 @@ class Daemon:
                 self.outputs.append(PymavlinkLink(name, ep, self.identity, self.log, None))
         self.ticker = Ticker(self.rate_hz, self._tick)
         self.phase = PhaseLock(self.ticker.period)
-        self.out_every = max(1, round(self.rate_hz / cfg.output.wind_cov_hz))
-        self.ext_every = max(1, round(self.rate_hz / cfg.output.external_wind_hz))
+        self.out_every = ticks_per_output(self.rate_hz, cfg.output.wind_cov_hz,
+                                          "output.wind_cov_hz", cfg.source)
+        self.ext_every = ticks_per_output(self.rate_hz, cfg.output.external_wind_hz,
+                                          "output.external_wind_hz", cfg.source)
         self.counters: Counter[str] = Counter()
         self.invalid_reasons: Counter[str] = Counter()
         self.request_results: dict[str, str] = {}
