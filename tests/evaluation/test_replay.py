@@ -129,7 +129,8 @@ def test_cli_replay_and_its_exit_codes(vehicle, model, flight, tmp_path, capsys)
     other.write_text(Path(synth.VEHICLE).read_text().replace("name: sim-m300", "name: other"))
     assert main(_replay_args(other, mp, log, tmp_path / "o")) == 78   # model for another name
     cfg = tmp_path / "daemon.yaml"
-    cfg.write_text(f"vehicle: {synth.VEHICLE}\nmodel: m.npz\n")
+    cfg.write_text(f"vehicle: {synth.VEHICLE}\nmodel: m.npz\n"
+                   "autopilot: {url: 'tcp:127.0.0.1:5760'}\n")  # a config windd run accepts
     assert main(["replay", "--config", str(cfg), "--log", str(log), "--out",
                  str(tmp_path / "c"), "--no-plots"]) == 0
     assert main(["replay", "--log", str(log), "--out", str(tmp_path / "c")]) == 78
