@@ -5,15 +5,26 @@
               --vehicle configs/vehicles/sim-m300.yaml --model windd/data/sim-m300.npz
 
 Flags override the config file's values (``--gcs`` replaces its list). Exit codes: 0 after
-SIGTERM/SIGINT, 78 for a configuration error (the message names the key).
+SIGTERM/SIGINT (also during start-up), 70 when a part of the daemon failed (logged with its
+traceback), 78 for a configuration error (the message names the key).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import signal
+import sys
 
 from windd.schema import ConfigError
+
+
+class StartupInterrupted(BaseException):
+    """SIGTERM/SIGINT before the daemon's own handlers are in place (start-up)."""
+
+
+def _interrupted(signum: int, frame: object) -> None:
+    raise StartupInterrupted(signum)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,14 +57,27 @@ def load_config(args: argparse.Namespace):  # -> DaemonConfig
 
 
 def run(args: argparse.Namespace) -> int:
-    import dataclasses
+    """Start the daemon. A stop signal during start-up (imports, config, vehicle, model,
+    dialect) ends it with 0, as a stop once running does; the daemon's loop installs its own
+    handlers when it has been built."""
+    previous = {sig: signal.signal(sig, _interrupted) for sig in (signal.SIGTERM,
+                                                                   signal.SIGINT)}
+    try:
+        import dataclasses
 
-    from windd.service.daemon import serve
-    from windd.service.logsetup import setup_logging
+        from windd.service.daemon import serve
+        from windd.service.logsetup import setup_logging
 
-    cfg = load_config(args)
-    if args.log_format:
-        cfg = dataclasses.replace(cfg, logging=dataclasses.replace(cfg.logging,
-                                                                   format=args.log_format))
-    setup_logging(cfg.logging.level, cfg.logging.format)
-    return asyncio.run(serve(cfg))
+        cfg = load_config(args)
+        if args.log_format:
+            cfg = dataclasses.replace(cfg, logging=dataclasses.replace(cfg.logging,
+                                                                       format=args.log_format))
+        setup_logging(cfg.logging.level, cfg.logging.format)
+        return asyncio.run(serve(cfg))
+    except StartupInterrupted as exc:
+        print(f"windd: stopped during start-up ({signal.Signals(exc.args[0]).name})",
+              file=sys.stderr)
+        return 0
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
