@@ -38,8 +38,10 @@ streams:                      # MAV_CMD_SET_MESSAGE_INTERVAL requests (Hz; 0 = d
   position_hz: 30.0           # LOCAL_POSITION_NED
   thrust_hz: 50.0             # ESC_TELEMETRY_x_TO_y (ArduPilot), ESC_STATUS (PX4), or
                               # SERVO_OUTPUT_RAW (thrust.source: pwm in the vehicle file)
-  ack_timeout_s: 1.0          # wait this long for each COMMAND_ACK ...
-  retries: 3                  # ... and retry this often
+  ack_timeout_s: 1.0          # the first request of a stream waits this long for its ACK
+  retries: 3                  # unanswered rate requests of a flowing stream: retried this often
+  retry_max_s: 0.5            # a stream that does not arrive is asked for until it does,
+                              # backing off from 0.25 s to this (s) between requests
 
 max_age:                      # an input older than this at a tick makes the estimate
   attitude_ms: 100.0          # invalid (WIND_COV then carries NaN)
@@ -59,6 +61,8 @@ logging:
   level: info                 # debug, info, warning, error
   format: auto                # auto (console on a terminal, JSON lines otherwise), json, console
   counters_interval_s: 10.0   # messages in/dropped, ticks, overruns, invalid estimates
+  rejections_per_s: 5.0       # a kind of rejected frame at this rate is warned about at once
+  rejection_warn_interval_s: 30.0  # ... at most once per kind in this many seconds
 
 debug:
   stall_on_sigusr2_s: 0.0     # test hook: > 0 makes SIGUSR2 block the event loop this long

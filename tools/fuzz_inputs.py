@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
                                       rng.normal(0, 1e3, 6), strict=True)]
                 ints = [INT_POOL[int(i)] for i in rng.integers(0, len(INT_POOL), 5)]
                 dt = TIME_STEPS_US[int(rng.integers(len(TIME_STEPS_US)))]
-                pl.feed([absurd_message(kind, hover.t_us + dt, fl, ints)])
+                pl.feed([absurd_message(kind, hover.t_us + dt, fl, ints)], dt_us=0)
                 pl.feed(hover.frames(int(rng.integers(0, 3))))
                 absurd += 1
     except Exception as exc:  # the finding: report and fail

@@ -70,8 +70,10 @@ class Pipeline:
         self.d.decoder.system_id = SYSID
         self.d.autopilot_type = 3
 
-    def feed(self, frames: list[bytes], dt_us: int = 2_500) -> None:
-        """Each frame arrives ``dt_us`` after the previous; ticks run as the clock passes them."""
+    def feed(self, frames: list[bytes], dt_us: int = 4_000) -> None:
+        """Each frame arrives ``dt_us`` after the previous; ticks run as the clock passes them.
+        The default matches :class:`Hover`'s 5 frames per 20 ms of autopilot time, so the
+        simulated local clock runs at the autopilot's rate (as two crystals do, to ppm)."""
         p, d = self.parser, self.d
         for fr in frames:
             self.frames_in += 1

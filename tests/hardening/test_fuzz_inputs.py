@@ -101,7 +101,7 @@ def test_absurd_field_values_and_timestamps(steps):
     for kind, dt, floats, ints, clean_ticks in steps:
         before = st_.total_accepted + st_.total_rejected
         seen_before = pl.accounted()[0]
-        pl.feed([absurd_message(kind, hover.t_us + dt, floats, ints)])
+        pl.feed([absurd_message(kind, hover.t_us + dt, floats, ints)], dt_us=0)
         seen, _ = pl.accounted()
         assert st_.total_accepted + st_.total_rejected - before == seen - seen_before
         pl.feed(hover.frames(clean_ticks))
@@ -146,12 +146,12 @@ def test_a_real_reboot_is_still_seen_and_resets(imu):
     ArduPilot that sends no HIGHRES_IMU until asked again is never seen to reboot."""
     pl, _, hover = _pipeline()
     hover.t_us = 300_000  # the autopilot restarted: every stream's clock near 0
-    pl.feed(hover.frames(3, imu=imu))
+    pl.feed(hover.frames(40, imu=imu))  # a new time base needs 0.3 s of it, 2 streams
     assert pl.d.decoder.stats.reboots == 1
     assert pl.d.counters["autopilot_reboots"] == 1
     assert not pl.d.latest.estimate.valid
     pl.feed(hover.frames(130))
-    assert pl.d.latest.estimate.valid and pl.d.latest.stamp_us < 3_500_000
+    assert pl.d.latest.estimate.valid and pl.d.latest.stamp_us < 4_000_000  # the new base
 
 
 def test_a_confirmed_burst_from_the_future_is_undone_by_the_true_time_base():

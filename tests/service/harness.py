@@ -31,8 +31,9 @@ MODEL = ROOT / "windd" / "data" / "sim-m300.npz"
 def sim_vehicle(out: Path, scenario: str = "tunnel-validation", *, seed: int = 3,
                 flavour: str = "ardupilot", start_s: float = 0.0,
                 faults: FaultConfig | None = None, duration_s: float = 120.0,
-                **live: Any):
-    """Serve a SimVehicle (pre-flown to scenario time ``start_s``) on tcpin:127.0.0.1:<free>.
+                link: str = "tcpin:127.0.0.1:0", **live: Any):
+    """Serve a SimVehicle (pre-flown to scenario time ``start_s``) on ``link`` (default
+    tcpin:127.0.0.1:<free>; ``udpout:HOST:PORT`` sends to a daemon's udpin port).
 
     Yields ``(port, box)``; ``box["vehicle"]`` is the SimVehicle, ``box["summary"]`` the
     FlightSummary after the context ends. ``live``: more keywords for ``run_live``
@@ -52,7 +53,7 @@ def sim_vehicle(out: Path, scenario: str = "tunnel-validation", *, seed: int = 3
 
     def target():
         try:
-            box["summary"] = run_live(scenario, "tcpin:127.0.0.1:0", out, seed=seed,
+            box["summary"] = run_live(scenario, link, out, seed=seed,
                                       flavour=flavour, faults=faults, vehicle=vehicle,
                                       duration_s=duration_s, stop=stop, on_ready=on_ready,
                                       **live)
@@ -66,7 +67,7 @@ def sim_vehicle(out: Path, scenario: str = "tunnel-validation", *, seed: int = 3
     if "error" in box:
         raise box["error"]
     try:
-        yield box["addr"][1], box
+        yield (box["addr"][1] if box.get("addr") else None), box
     finally:
         stop.set()
         th.join(10)
@@ -190,6 +191,15 @@ class GcsListener:
         self._stop.set()
         self._th.join(2)
         self.conn.close()
+
+
+def free_udp_port() -> int:
+    """A UDP port nobody uses on 127.0.0.1 right now."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def wait_for(pred, timeout: float, step: float = 0.05) -> bool:

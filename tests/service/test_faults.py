@@ -23,7 +23,7 @@ START_S = 225.0  # tunnel-validation, steady 8 m/s: estimates are valid
 
 @pytest.mark.timeout(60)
 def test_stopped_esc_stream_turns_output_nan_within_max_age(tmp_path):
-    stop_at, resume_at, max_age_ms, out_hz = 5.0, 8.0, 250.0, 20.0
+    stop_at, resume_at, max_age_ms, out_hz = 5.0, 8.0, 250.0, 25.0
     faults = FaultConfig(stop_stream="ESC", stop_at_s=stop_at, resume_at_s=resume_at)
     gcs = GcsListener()
     try:

@@ -64,6 +64,7 @@ in :class:`DecodeStats`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -84,6 +85,7 @@ REJECT_KINDS = (
     "ignored",  # a type (or thrust source / servo port) the decoder does not use
     "superseded",  # ATTITUDE after ATTITUDE_QUATERNION has been seen
     "other_system",  # from a system id other than the one asked for
+    "other_component",  # from the vehicle's system but not its flight controller
     "bad_data",  # pymavlink's BAD_DATA (bad CRC, bad length, unknown framing)
     "time_jump",  # timestamp far ahead of the link's clock, or an unconfirmed big step back
 )
@@ -123,9 +125,26 @@ class InputLimits:
 
 REBOOT_BACKSTEP_US = 1_000_000
 """A stream's time stepping back by more than this (µs) is an autopilot reboot."""
-TIME_AHEAD_US = 1_000_000
+TIME_AHEAD_US = 150_000
 """How far (µs) past the daemon's estimate of the autopilot's present time a timestamp may
-lie (the daemon's ``horizon_us`` margin)."""
+lie (the daemon's ``horizon_us`` margin) once its clock has settled. A genuine frame is
+never ahead of that estimate (it is the link's least-delayed arrival), so this only absorbs
+drift and the spread of the streams' delays."""
+TIME_AHEAD_START_US = 1_000_000
+"""The margin while the daemon's clock is still settling (its first seconds)."""
+CLOCK_SLACK_US = 50_000
+"""A frame is a clock sample (:attr:`MavlinkDecoder.clock_sample`) only when its stream's
+time advanced by at most the local time since that stream's previous frame plus this (µs):
+a corrupted or spoofed time a little ahead is accepted in its stream, but never moves the
+daemon's clock."""
+REBOOT_CONFIRM_US = 300_000
+"""With the live-link guards on, a new time base (reboot) needs its frames to arrive over at
+least this long (µs, local arrival time) with no frame of the old time base in between."""
+REBOOT_CONFIRM_STREAMS = 2
+"""... from at least this many timestamped streams (attitude, IMU, velocity, thrust)."""
+UNKNOWN_IDS_KEPT = 16
+"""Unknown message ids counted one by one (the most frequent, space-saving); the rest are
+counted together: a flood of random ids cannot grow the counters."""
 
 _2PI = 2.0 * math.pi
 _PI = math.pi + 1e-3
@@ -160,13 +179,29 @@ _THRUST_SOURCES = (None, "rpm", "pwm", "thrust")
 
 @dataclass
 class DecodeStats:
-    """Counters of one decoder: accepted messages per type, rejections per kind and per
-    (type, kind), and autopilot reboots seen."""
+    """Counters of one decoder: messages received from the vehicle per type, accepted per
+    type, rejections per kind and per (type, kind), and autopilot reboots seen.
+
+    Messages of unknown ids (pymavlink's ``UNKNOWN_<id>``) count under the type
+    ``"UNKNOWN"``; ``unknown_ids`` keeps the :data:`UNKNOWN_IDS_KEPT` most frequent ids."""
 
     accepted: Counter[str] = field(default_factory=Counter)
     rejected: Counter[str] = field(default_factory=Counter)
     rejected_by_type: Counter[tuple[str, str]] = field(default_factory=Counter)
     reboots: int = 0
+    received: Counter[str] = field(default_factory=Counter)
+    """Input messages from the vehicle (accepted or not), per type: does a stream arrive."""
+    unknown_ids: Counter[int] = field(default_factory=Counter)
+
+    def count_unknown(self, msg_id: int) -> None:
+        """One message of an unknown id (space-saving top-k: bounded memory)."""
+        u = self.unknown_ids
+        if msg_id in u or len(u) < UNKNOWN_IDS_KEPT:
+            u[msg_id] += 1
+            return
+        low, n = min(u.items(), key=lambda kv: kv[1])
+        del u[low]
+        u[msg_id] = n + 1
 
     @property
     def total_accepted(self) -> int:
@@ -183,6 +218,7 @@ class DecodeStats:
             "rejected": dict(self.rejected),
             "rejected_by_type": {f"{t}:{k}": n for (t, k), n in self.rejected_by_type.items()},
             "reboots": self.reboots,
+            "unknown_ids_top": {str(i): n for i, n in self.unknown_ids.most_common(5)},
         }
 
 
@@ -219,6 +255,8 @@ class MavlinkDecoder:
         self.thrust_source = thrust_source
         self.rotors = rotors
         self.system_id = system_id
+        self.component_id: int | None = None
+        """Accept inputs only from this component of ``system_id`` (None: any)."""
         if confirm_jumps < 1:
             raise ValueError(f"confirm_jumps must be >= 1, not {confirm_jumps}")
         self.confirm_jumps = confirm_jumps
@@ -231,6 +269,13 @@ class MavlinkDecoder:
         self._pwm_lo, self._pwm_hi = lim.pwm_min_us, lim.pwm_max_us
         self.horizon_us: int | None = None
         """Latest plausible autopilot time (µs) now; None = no limit (set by the caller)."""
+        self.now_local_us: int | None = None
+        """The caller's local arrival time (µs) of the messages being decoded; with it, a new
+        time base must arrive over :data:`REBOOT_CONFIRM_US` (None: no such requirement)."""
+        self.clock_sample: tuple[int, int] | None = None
+        """(stream 0..3, autopilot µs) of the last decoded message when it carried its own
+        timestamp, was accepted, and advanced its stream by no more than the local time
+        since that stream's previous frame (+ :data:`CLOCK_SLACK_US`); None otherwise."""
         self.stats = DecodeStats()
         self._autopilot: tuple[int, int] | None = None
         want_rpm = thrust_source in (None, "rpm")
@@ -255,7 +300,10 @@ class MavlinkDecoder:
         """Latest autopilot time (µs since boot) seen on this link, or None."""
         self._t_att = self._t_imu = self._t_vel = self._t_rpm = self._t_pwm = -1
         self._t_quat = -1
-        self._jump: tuple[int, int] | None = None
+        self._jump: tuple[int, int, set[int], int | None] | None = None
+        """Pending new time base: (latest time, messages, streams, first local arrival)."""
+        self._prev: list[tuple[int, int] | None] = [None] * 4
+        """Per stream: (autopilot µs, local µs) of its last accepted own-time frame."""
         width = self.rotors or 0
         self._rpm: list[float] = [0.0] * width
         self._rpm_filled: list[bool] = [False] * width
@@ -264,6 +312,7 @@ class MavlinkDecoder:
         """Decode one pymavlink message; ``None`` if it is no input or was rejected."""
         mtype = msg.get_type()
         handler = self._handlers.get(mtype)
+        self.clock_sample = None
         if handler is None:
             if mtype in CLOCK_TYPES and self._autopilot == (
                 msg.get_srcSystem(),
@@ -283,6 +332,11 @@ class MavlinkDecoder:
         ):
             self._reject("other_system", mtype)
             return None
+        if (self.component_id is not None and mtype != "BAD_DATA"
+                and msg.get_srcComponent() != self.component_id):
+            self._reject("other_component", mtype)
+            return None
+        self.stats.received[mtype] += 1
         out = handler(msg, mtype)
         if out is not None and self._autopilot is None:
             self._autopilot = (msg.get_srcSystem(), msg.get_srcComponent())
@@ -301,15 +355,21 @@ class MavlinkDecoder:
     # -- bookkeeping -------------------------------------------------------------------
 
     def _reject(self, kind: str, mtype: str) -> None:
-        self.stats.rejected[kind] += 1
-        self.stats.rejected_by_type[(mtype, kind)] += 1
+        st = self.stats
+        st.rejected[kind] += 1
+        if mtype.startswith("UNKNOWN_"):
+            with contextlib.suppress(ValueError):
+                st.count_unknown(int(mtype[8:]))
+            mtype = "UNKNOWN"
+        st.rejected_by_type[(mtype, kind)] += 1
 
-    def _check_time(self, t: int, last: int, mtype: str, allow_equal: bool = False,
-                    own_time: bool = True) -> bool:
-        """True if ``t`` may follow ``last``; handles reboots (resets state, returns True).
+    def _check_time(self, t: int, last: int, mtype: str, stream: int,
+                    allow_equal: bool = False, own_time: bool = True) -> bool:
+        """True if ``t`` may follow ``last`` in ``stream`` (0 attitude, 1 IMU, 2 velocity,
+        3 thrust); handles reboots (resets state, returns True).
 
         ``own_time=False``: ``t`` was borrowed from the link clock (ESC_TELEMETRY), so it
-        says nothing against a pending jump of the timestamped streams."""
+        says nothing for or against a new time base."""
         h = self.horizon_us
         ahead = h is not None and t > h
         # With the live-link guards on, a stream back by more than a reboot step from the
@@ -322,11 +382,16 @@ class MavlinkDecoder:
             if t > last or (allow_equal and t == last):
                 if own_time:
                     self._jump = None
+                    self._sample(stream, t)
                 return True
             if last - t <= REBOOT_BACKSTEP_US:
                 self._reject("time_not_monotonic", mtype)
                 return False
-        if self._confirm_jump(t):
+        if ahead:
+            # An autopilot's clock never jumps forward: this is an outlier, never a reboot.
+            self._reject("time_jump", mtype)
+            return False
+        if own_time and self._confirm_jump(t, stream):
             self.stats.reboots += 1
             self._reset_state()
             self.horizon_us = None  # it was in the old time base
@@ -334,14 +399,36 @@ class MavlinkDecoder:
         self._reject("time_jump", mtype)
         return False
 
-    def _confirm_jump(self, t: int) -> bool:
-        """Count ``t`` towards a new time base; True once ``confirm_jumps`` agree."""
+    def _sample(self, stream: int, t: int) -> None:
+        now = self.now_local_us
+        prev = self._prev[stream]
+        if now is None:
+            self.clock_sample = (stream, t)
+            return
+        if prev is None or t - prev[0] <= now - prev[1] + CLOCK_SLACK_US:
+            self.clock_sample = (stream, t)
+        self._prev[stream] = (t, now)
+
+    def _confirm_jump(self, t: int, stream: int) -> bool:
+        """Count ``t`` towards a new time base (a reboot). True once ``confirm_jumps``
+        messages agree (within :data:`REBOOT_BACKSTEP_US`); with ``confirm_jumps`` > 1 they
+        must also come from :data:`REBOOT_CONFIRM_STREAMS` streams and (when
+        ``now_local_us`` is known) arrive over :data:`REBOOT_CONFIRM_US` — any frame of the
+        old time base in between starts the count again (see :meth:`_check_time`)."""
         j = self._jump
-        n = j[1] + 1 if j is not None and abs(t - j[0]) <= REBOOT_BACKSTEP_US else 1
-        if n >= self.confirm_jumps:
+        now = self.now_local_us
+        if j is not None and abs(t - j[0]) <= REBOOT_BACKSTEP_US:
+            t_ref, n, streams, first = max(t, j[0]), j[1] + 1, j[2] | {stream}, j[3]
+        else:
+            t_ref, n, streams, first = t, 1, {stream}, now
+        ok = n >= self.confirm_jumps
+        if ok and self.confirm_jumps > 1:
+            ok = (len(streams) >= REBOOT_CONFIRM_STREAMS
+                  and (now is None or first is None or now - first >= REBOOT_CONFIRM_US))
+        if ok:
             self._jump = None
             return True
-        self._jump = (t if j is None or n == 1 else max(t, j[0]), n)
+        self._jump = (t_ref, n, streams, first)
         return False
 
     def _clock(self, t: int) -> None:
@@ -364,7 +451,7 @@ class MavlinkDecoder:
             return None
         if not -_PI <= y <= _PI:
             y = math.remainder(y, _2PI)
-        if not self._check_time(t, self._t_att, mtype):
+        if not self._check_time(t, self._t_att, mtype, 0):
             return None
         self._t_att = t
         self._clock(t)
@@ -382,7 +469,7 @@ class MavlinkDecoder:
             self._reject("quat_norm", mtype)
             return None
         t = msg.time_boot_ms * 1000
-        if not self._check_time(t, self._t_att, mtype):
+        if not self._check_time(t, self._t_att, mtype, 0):
             return None
         self._t_att = t
         self._t_quat = t
@@ -401,7 +488,7 @@ class MavlinkDecoder:
             self._reject(_classify((ax, ay, az)), mtype)
             return None
         t = msg.time_usec
-        if not self._check_time(t, self._t_imu, mtype):
+        if not self._check_time(t, self._t_imu, mtype, 1):
             return None
         self._t_imu = t
         self._clock(t)
@@ -414,7 +501,7 @@ class MavlinkDecoder:
             self._reject(_classify((vx, vy, vz)), mtype)
             return None
         t = msg.time_boot_ms * 1000
-        if not self._check_time(t, self._t_vel, mtype):
+        if not self._check_time(t, self._t_vel, mtype, 2):
             return None
         self._t_vel = t
         self._clock(t)
@@ -452,7 +539,7 @@ class MavlinkDecoder:
             if not 0.0 <= v <= hi:
                 self._reject(_classify(vals), mtype)
                 return None
-        if not self._check_time(t, self._t_rpm, mtype, allow_equal=True, own_time=own_time):
+        if not self._check_time(t, self._t_rpm, mtype, 3, allow_equal=True, own_time=own_time):
             return None
         self._t_rpm = t
         if len(self._rpm) < width:
@@ -481,7 +568,7 @@ class MavlinkDecoder:
         latest = self.latest_time_us
         if latest is not None and latest > 0xFFFFFFFF:
             t += ((latest - t + (1 << 31)) >> 32) << 32
-        if not self._check_time(t, self._t_pwm, mtype):
+        if not self._check_time(t, self._t_pwm, mtype, 3):
             return None
         self._t_pwm = t
         self._clock(t)

@@ -74,7 +74,13 @@ class StreamsConfig:
     position_hz: float = field(default=30.0, metadata={"min": 0, "max": 1000})
     thrust_hz: float = field(default=50.0, metadata={"min": 0, "max": 1000})
     ack_timeout_s: float = field(default=1.0, metadata={"gt": 0, "max": 30})
+    """How long the first request of a stream waits for its COMMAND_ACK (s)."""
     retries: int = field(default=3, metadata={"min": 0, "max": 100})
+    """Unanswered rate requests for a stream that flows already are repeated this often; a
+    stream that does not arrive is asked for until it does."""
+    retry_max_s: float = field(default=0.5, metadata={"gt": 0, "max": 60})
+    """Longest back-off (s) between requests for a stream that does not arrive and got no
+    answer (windd/service/stream_requests.py)."""
 
 
 @dataclass(frozen=True)
@@ -157,6 +163,10 @@ class LoggingConfig:
     format: Literal["auto", "json", "console"] = field(
         default="auto", metadata={"doc": "one of auto, json, console"})
     counters_interval_s: float = field(default=10.0, metadata={"gt": 0, "max": 86400})
+    rejections_per_s: float = field(default=5.0, metadata={"gt": 0, "max": 100000})
+    """A kind of rejected frame at this rate or more (frames/s) is warned about at once."""
+    rejection_warn_interval_s: float = field(default=30.0, metadata={"gt": 0, "max": 86400})
+    """At most one such warning per kind in this many seconds."""
 
 
 @dataclass(frozen=True)

@@ -5,16 +5,21 @@ in the autopilot's time base, rejections counted by kind) → :class:`TickAligne
 tick :meth:`WindEstimator.step` → WIND_COV (and optionally WIND, and
 MAV_CMD_EXTERNAL_WIND_ESTIMATE) to the autopilot and every ground-station output.
 
-Identity: the vehicle's system id (configured, or learned from its first HEARTBEAT) and
-component 191 (onboard computer); a HEARTBEAT as MAV_TYPE_ONBOARD_CONTROLLER /
-MAV_AUTOPILOT_INVALID at 1 Hz. Input rates are requested with MAV_CMD_SET_MESSAGE_INTERVAL,
-each COMMAND_ACK checked; the requests are repeated after an autopilot reboot (its clock
-going backwards) and whenever the link comes back.
+Identity: the vehicle is locked once, on the first flight controller's HEARTBEAT (within
+the configured system/component id; :mod:`windd.service.vehicle_lock`); other systems are
+counted and ignored. The daemon speaks as that system id and component 191 (onboard
+computer), with a HEARTBEAT as MAV_TYPE_ONBOARD_CONTROLLER / MAV_AUTOPILOT_INVALID at 1 Hz.
+Input rates are requested with MAV_CMD_SET_MESSAGE_INTERVAL until each stream arrives, and
+again when one stops or the autopilot reboots (:mod:`windd.service.stream_requests`).
 
-Each tick has an autopilot-time stamp (:class:`AutopilotClock`). An estimate that is not
-valid (stale or missing inputs, warming up, no model) is sent as WIND_COV with NaN fields:
-a number is only ever sent in the tick that computed it. Signal handlers only set the stop
-event; everything closes within a second.
+Each tick has an autopilot-time stamp (:class:`AutopilotClock`, a consensus of the input
+streams) that never steps back except across an autopilot reboot. An estimate that is not
+valid (stale or missing inputs, warming up, no model, beyond physical bounds) is sent as
+WIND_COV with NaN fields: a number is only ever sent in the tick that computed it.
+
+Tasks run in an :class:`asyncio.TaskGroup`: a task that fails stops the daemon, logged
+with its traceback, and :meth:`Daemon.run` returns 70 (EX_SOFTWARE) so systemd restarts
+it. Signal handlers only set the stop event; everything closes within a second.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import math
 import os
 import signal
 import time
+import traceback
 from collections import Counter, deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,8 +43,8 @@ from windd.config import VehicleConfig, load_vehicle
 from windd.core.alignment import TickAligner
 from windd.core.estimator import Estimate, EstimateFlag, WindEstimator
 from windd.core.telemetry import SampleFlag
-from windd.mavlink.decode import TIME_AHEAD_US, MavlinkDecoder
-from windd.mavlink.dialect import MAV_CMD_EXTERNAL_WIND_ESTIMATE, dialect
+from windd.mavlink.decode import TIME_AHEAD_START_US, TIME_AHEAD_US, MavlinkDecoder
+from windd.mavlink.dialect import MAV_CMD_EXTERNAL_WIND_ESTIMATE, dialect, loaded_from
 from windd.mavlink.wind_messages import encode_external_wind_estimate, encode_wind, encode_wind_cov
 from windd.model_file import load_model
 from windd.schema import ConfigError
@@ -53,9 +59,12 @@ from windd.service.links import (
     now_us,
 )
 from windd.service.logsetup import get_logger
+from windd.service.rejections import CHECK_S, RejectionMonitor
 from windd.service.sdnotify import Notifier
 from windd.service.signing import SAVE_INTERVAL_S, Signing, load_key
+from windd.service.stream_requests import StreamRequests
 from windd.service.ticker import PhaseLock, Ticker
+from windd.service.vehicle_lock import VehicleLock
 
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_CMD_REQUEST_MESSAGE = 512
@@ -63,7 +72,7 @@ MAV_TYPE_ONBOARD_CONTROLLER = 18
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
 MAV_AUTOPILOT_PX4 = 12
-_NOT_VEHICLES = {6, 18, 26, 27}  # GCS, onboard controller, gimbal, ADSB: not the autopilot
+EX_SOFTWARE = 70
 MSG_ID = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SERVO_OUTPUT_RAW": 36,
           "HIGHRES_IMU": 105, "ESC_STATUS": 291, "ESC_TELEMETRY_1_TO_4": 11030,
           "ESC_TELEMETRY_5_TO_8": 11031, "ESC_TELEMETRY_9_TO_12": 11032}
@@ -71,6 +80,9 @@ NAN3 = (math.nan, math.nan, math.nan)
 TIME_JUMP_CONFIRM = 3
 """Consecutive agreeing messages that make a timestamp jump a new time base (reboot)."""
 UINT64_MAX = (1 << 64) - 1
+LINK_ALIVE_US = 2_000_000
+"""Stream requests are sent only while the autopilot link delivered something this
+recently (µs): a silent link cannot tell which stream is missing."""
 _WARMING_UP, _RESET = int(EstimateFlag.WARMING_UP), int(EstimateFlag.RESET)
 
 
@@ -89,6 +101,7 @@ class Daemon:
                  notifier: Notifier | None = None) -> None:
         self.cfg = cfg
         self.log = get_logger("windd")
+        dialect()  # loaded (generated, if not shipped) now: never on the loop once it runs
         vpath = cfg.resolve(cfg.vehicle)
         self.vehicle = vehicle or load_vehicle(vpath)  # type: ignore[arg-type]
         mpath = cfg.resolve(cfg.model) if cfg.model else self.vehicle.model_path()
@@ -110,13 +123,16 @@ class Daemon:
                                       limits=self.vehicle.input_limits())
         self.clock = AutopilotClock()
         self.identity = Identity(cfg.autopilot.system_id)
+        self.lock = VehicleLock(cfg.autopilot.system_id, cfg.autopilot.component_id)
         self.target_component = cfg.autopilot.component_id or 1
         self.autopilot_type: int | None = None
+        self.signing_rejected: Counter[tuple[int, str]] = Counter()
+        """Frames refused by signing, per (sending system id, "bad signature"|"unsigned")."""
         self.notifier = notifier or Notifier()
         ap = cfg.autopilot
         self.signing = self._signing()
         self.autopilot = PymavlinkLink(
-            "autopilot", ap.endpoint(), self.identity, self.log, self._on_autopilot,
+            "autopilot", ap.endpoint(), self.identity, self.log, self._autopilot_messages,
             ap.reconnect_min_s, ap.reconnect_max_s, ap.silence_timeout_s,
             signing=self.signing, on_up=self._autopilot_up)
         self.outputs: list[Any] = []
@@ -135,13 +151,21 @@ class Daemon:
         self.counters: Counter[str] = Counter()
         self.invalid_reasons: Counter[str] = Counter()
         self.request_results: dict[str, str] = {}
+        self.streams = StreamRequests(
+            self._stream_plan, self._send_interval_request, self.decoder.stats.received,
+            self._requests_ready, ack_timeout_s=cfg.streams.ack_timeout_s,
+            retries=cfg.streams.retries, retry_max_s=cfg.streams.retry_max_s, log=self.log,
+            counters=self.counters, results=self.request_results)
+        self.rejections = RejectionMonitor(self.log, cfg.logging.rejections_per_s,
+                                           cfg.logging.rejection_warn_interval_s)
         self.latest = LatestEstimate()
         self.latency_ms: deque[float] = deque(maxlen=3000)
         self.alt_m = math.nan
         self._last_input_us: int | None = None
-        self._ack_waiter: asyncio.Future[int] | None = None
-        self._request_task: asyncio.Task[None] | None = None
+        self._last_stamp: int | None = None
         self._reboots_seen = 0
+        self.failure: BaseException | None = None
+        """The exception of the task that stopped the daemon, if one did."""
         self._stop: asyncio.Event | None = None
         self._last_wd = 0.0
         self._state = "none"
@@ -191,12 +215,22 @@ class Daemon:
                 self.log.warning("signing_timestamp_not_saved", error=str(exc),
                                  file=str(self.signing.timestamp_file))
 
-        # ------------------------------------------------------------------ inputs
+    # ------------------------------------------------------------------ inputs
+    def _autopilot_messages(self, msgs: list[Any], t_us: int) -> None:
+        """The link's callback: a failure in the input path stops the daemon (exit 70)
+        rather than being logged by the event loop and repeated for every message."""
+        try:
+            self._on_autopilot(msgs, t_us)
+        except Exception as exc:
+            self.fail("autopilot_input", exc)
+
     def _on_autopilot(self, msgs: list[Any], t_us: int) -> None:
         dec, al, clock = self.decoder, self.aligner, self.clock
         got_input = False
         now_ap = clock.to_autopilot(t_us)
-        dec.horizon_us = None if now_ap is None else now_ap + TIME_AHEAD_US
+        dec.horizon_us = None if now_ap is None else now_ap + (
+            TIME_AHEAD_US if clock.settled else TIME_AHEAD_START_US)
+        dec.now_local_us = t_us
         for m in msgs:
             mtype = m.get_type()
             if mtype == "HEARTBEAT":
@@ -208,6 +242,8 @@ class Daemon:
             if mtype == "COMMAND_LONG":
                 self._command_in(m)
                 continue
+            if mtype == "BAD_DATA" and self.signing is not None:
+                self._signing_rejection(m)
             if self.identity.system_id is None:
                 self.counters["rx_before_heartbeat"] += 1
                 continue
@@ -217,10 +253,12 @@ class Daemon:
             if dec.stats.reboots != self._reboots_seen:
                 self._reboots_seen = dec.stats.reboots
                 self._on_reboot()
+            cs = dec.clock_sample
+            if cs is not None:
+                clock.observe(t_us, cs[1], cs[0])
             if inp is None:
                 continue
             al.push(inp)
-            clock.observe(t_us, inp.time_us)
             got_input = True
         if got_input:
             self._last_input_us = t_us
@@ -238,37 +276,60 @@ class Daemon:
         self.counters["heartbeat_requests_sent"] += 1
 
     def _heartbeat_in(self, m: Any) -> None:
-        if m.type in _NOT_VEHICLES or m.autopilot == MAV_AUTOPILOT_INVALID:
-            return
-        sysid = m.get_srcSystem()
-        if self.identity.configured and sysid != self.identity.system_id:
-            return
-        first = self.autopilot_type is None
-        if self.identity.learn(sysid) or first:
-            self.decoder.system_id = self.identity.system_id
-            if self.cfg.autopilot.component_id is None:
-                self.target_component = m.get_srcComponent()
-            self.autopilot_type = m.autopilot
-            self.log.info("vehicle", system_id=self.identity.system_id,
-                          component_id=self.target_component, autopilot=m.autopilot,
-                          mav_type=m.type)
+        sysid, compid = m.get_srcSystem(), m.get_srcComponent()
+        verdict = self.lock.offer(sysid, compid, m.type, m.autopilot)
+        if verdict == "same":
+            self.autopilot.vehicle_heartbeat()
+        elif verdict == "locked":
+            lk = self.lock.locked
+            assert lk is not None
+            self.identity.learn(lk.system_id)
+            self.decoder.system_id = lk.system_id
+            self.decoder.component_id = lk.component_id
+            self.target_component = lk.component_id
+            self.autopilot_type = lk.autopilot
+            self.autopilot.vehicle_heartbeat()
+            self.log.info("vehicle_locked", system_id=lk.system_id, component_id=lk.component_id,
+                          autopilot=lk.autopilot, mav_type=lk.mav_type, why=self.lock.why())
             self._start_requests("vehicle_found")
+        elif verdict == "other":
+            self.counters["other_vehicle_heartbeats"] += 1
+            if self.lock.ignored.get(str(sysid)) == 1:
+                self.log.warning("other_vehicle_ignored", system_id=sysid, component_id=compid,
+                                 mav_type=m.type, autopilot=m.autopilot,
+                                 serving=self.identity.system_id)
+
+    def _signing_rejection(self, m: Any) -> None:
+        """Count a frame the signing refused by its sender and why (BAD_DATA "Invalid
+        signature": its header says the system id and whether it was signed)."""
+        if getattr(m, "reason", "") != "Invalid signature":
+            return
+        data = bytes(m.data)
+        if len(data) >= 10 and data[0] == 0xFD:
+            sysid, why = data[5], "bad signature" if data[2] & 1 else "unsigned"
+        elif len(data) >= 6 and data[0] == 0xFE:
+            sysid, why = data[3], "unsigned"
+        else:
+            return
+        self.signing_rejected[(sysid, why)] += 1
 
     def _on_reboot(self) -> None:
         self.counters["autopilot_reboots"] += 1
         self.clock.reset()
+        self._last_stamp = None  # the one place the stamps may step back
         self.log.warning("autopilot_reboot", reboots=self.counters["autopilot_reboots"])
         self._start_requests("reboot")
 
     def _ack_in(self, m: Any) -> None:
         if m.command != MAV_CMD_SET_MESSAGE_INTERVAL:
             return
+        lk = self.lock.locked
+        if lk is None or m.get_srcSystem() != lk.system_id:
+            return
         ts = getattr(m, "target_system", 0)
         if ts not in (0, self.identity.system_id):
             return
-        w = self._ack_waiter
-        if w is not None and not w.done():
-            w.set_result(int(m.result))
+        self.streams.ack(int(m.result))
 
     # ------------------------------------------------------------------ requests
     def _stream_plan(self) -> list[tuple[str, int, float]]:
@@ -290,40 +351,17 @@ class Daemon:
         return [p for p in plan if p[2] > 0]
 
     def _start_requests(self, why: str) -> None:
-        if not self.cfg.streams.request or self._stop is None:
-            return
-        if self._request_task is not None and not self._request_task.done():
-            self._request_task.cancel()
-        self.counters["request_rounds"] += 1
-        self._request_task = asyncio.get_running_loop().create_task(self._request_streams(why))
+        if self.cfg.streams.request:
+            self.streams.restart(why)
 
-    async def _request_streams(self, why: str) -> None:
-        s = self.cfg.streams
-        mod = dialect()
-        loop = asyncio.get_running_loop()
-        for name, msg_id, hz in self._stream_plan():
-            result = "timeout"
-            for attempt in range(s.retries + 1):
-                fut: asyncio.Future[int] = loop.create_future()
-                self._ack_waiter = fut
-                msg = mod.MAVLink_command_long_message(
-                    self.identity.system_id or 1, self.target_component,
-                    MAV_CMD_SET_MESSAGE_INTERVAL, min(attempt, 255), float(msg_id),
-                    1e6 / hz, 0, 0, 0, 0, 0)
-                self.autopilot.send(msg)
-                self.counters["interval_requests_sent"] += 1
-                try:
-                    code = await asyncio.wait_for(fut, s.ack_timeout_s)
-                except TimeoutError:
-                    self.counters["interval_ack_timeouts"] += 1
-                    continue
-                result = "accepted" if code == mod.MAV_RESULT_ACCEPTED else f"result_{code}"
-                break
-            self._ack_waiter = None
-            self.request_results[name] = result
-            self.counters[f"interval_{'accepted' if result == 'accepted' else 'refused'}"] += 1
-            level = self.log.info if result == "accepted" else self.log.warning
-            level("message_interval", stream=name, hz=hz, result=result, why=why)
+    def _requests_ready(self) -> bool:
+        return (self.lock.locked is not None and self.autopilot.up
+                and now_us() - self.autopilot.last_rx_us < LINK_ALIVE_US)
+
+    def _send_interval_request(self, msg_id: int, interval_us: float, attempt: int) -> None:
+        self.autopilot.send(dialect().MAVLink_command_long_message(
+            self.identity.system_id or 1, self.target_component, MAV_CMD_SET_MESSAGE_INTERVAL,
+            min(attempt, 255), float(msg_id), interval_us, 0, 0, 0, 0, 0))
 
     # ------------------------------------------------------------------ commands
     def command(self, cmd: str) -> dict[str, Any]:
@@ -384,6 +422,11 @@ class Daemon:
     def _tick(self, deadline_s: float, woke_s: float) -> None:
         t_local = round(deadline_s * 1e6)
         stamp = self.clock.to_autopilot(t_local)
+        if stamp is not None:
+            last = self._last_stamp
+            if last is not None and stamp <= last:  # the clock's offset grew: hold, not back
+                stamp = last + 1
+            self._last_stamp = stamp
         sample = self.aligner.tick(stamp if stamp is not None else 0)
         if stamp is None:
             est = Estimate(0, NAN3, NAN3, NAN3, math.nan, math.nan, EstimateFlag.INPUT_INVALID)
@@ -539,14 +582,59 @@ class Daemon:
             self.log.info("counters", **self.snapshot())
             self.notifier.status(self.status_text())
 
+    async def _watch_rejections(self, stop: asyncio.Event) -> None:
+        """Every CHECK_S: warn (rate-limited) when a kind of rejected frame spikes."""
+        st = self.decoder.stats
+        while not stop.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(stop.wait(), CHECK_S)
+            self.rejections.check(time.monotonic(), st.rejected, st.rejected_by_type,
+                                  self.autopilot.counters, self.signing_rejected)
+
     # ------------------------------------------------------------------ lifecycle
+    def _tasks(self, stop: asyncio.Event) -> list[tuple[str, Any]]:
+        tasks: list[tuple[str, Any]] = [("autopilot_link", self.autopilot.run(stop))]
+        tasks += [(f"{o.name}_link", o.run(stop)) for o in self.outputs]
+        tasks += [("ticker", self.ticker.run()), ("heartbeats", self._heartbeats(stop)),
+                  ("report", self._report(stop)), ("rejections", self._watch_rejections(stop)),
+                  ("stream_requests", self.streams.run(stop))]
+        if self.signing is not None:
+            tasks.append(("signing_timestamp", self._save_signing(stop)))
+        return tasks
+
+    def fail(self, where: str, exc: BaseException) -> None:
+        """A part of the daemon failed: log it with its traceback and stop (exit 70)."""
+        if self.failure is None:
+            self.failure = exc
+            self.log.error("task_failed", task=where, error=repr(exc),
+                           traceback="".join(traceback.format_exception(exc)))
+        if self._stop is not None:
+            self._stop.set()
+
+    async def _guarded(self, name: str, coro: Any) -> None:
+        try:
+            await coro
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:
+            self.fail(name, exc)
+            raise
+
     async def run(self, stop: asyncio.Event) -> int:
-        """Run until ``stop`` is set; returns the exit code (0)."""
+        """Run until ``stop`` is set; returns the exit code: 0, or 70 (EX_SOFTWARE) when a
+        task failed (its traceback logged as ``task_failed``). A ``stop`` set before the
+        daemon is ready returns 0 without READY."""
         self._stop = stop
+        await asyncio.sleep(0)  # a SIGTERM that came during start-up has set stop by now
+        if stop.is_set():
+            self.log.info("stopped", during="start-up")
+            return 0
+        how, where, took_s = loaded_from()
         self.log.info("starting", vehicle=self.vehicle.name, rate_hz=self.rate_hz,
                       model=str(self.model_path) if self.model_path else None,
                       autopilot=str(self.autopilot.ep),
-                      gcs=[str(o.ep) for o in self.outputs])
+                      gcs=[str(o.ep) for o in self.outputs], dialect=how,
+                      dialect_path=where, dialect_s=round(took_s, 3))
         if self.estimator.model is None:
             self.log.warning("no_model", hint="estimates stay invalid (NaN) until a model "
                              "is configured")
@@ -555,37 +643,33 @@ class Daemon:
         # (> one 20 ms tick: a missed tick each time it ran; found by tools/soak.py).
         gc.collect()
         gc.freeze()
-        tasks = [asyncio.ensure_future(self.autopilot.run(stop))]
-        tasks += [asyncio.ensure_future(o.run(stop)) for o in self.outputs]
-        tasks += [asyncio.ensure_future(self.ticker.run()),
-                  asyncio.ensure_future(self._heartbeats(stop)),
-                  asyncio.ensure_future(self._report(stop))]
-        if self.signing is not None:
-            tasks.append(asyncio.ensure_future(self._save_signing(stop)))
         stall = self.cfg.debug.stall_on_sigusr2_s
         if stall > 0:
             self.log.warning("debug_stall_hook", signal="SIGUSR2", seconds=stall)
             with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                 asyncio.get_running_loop().add_signal_handler(
                     signal.SIGUSR2, self._debug_stall, stall)
-        if self.control is not None:
-            try:
-                await self.control.start()
-            except OSError as exc:  # a control socket is a convenience, never a failed start
-                self.log.warning("control_socket_unavailable", path=str(self.control.path),
-                                 error=str(exc))
-                self.control = None
-        self.notifier.ready(self.status_text())
-        self.log.info("ready")
         try:
-            await stop.wait()
+            async with asyncio.TaskGroup() as tg:
+                for name, coro in self._tasks(stop):
+                    tg.create_task(self._guarded(name, coro), name=name)
+                if self.control is not None:
+                    try:
+                        await self.control.start()
+                    except OSError as exc:  # a convenience, never a failed start
+                        self.log.warning("control_socket_unavailable",
+                                         path=str(self.control.path), error=str(exc))
+                        self.control = None
+                self.notifier.ready(self.status_text())
+                self.log.info("ready")
+                await stop.wait()
+                raise _Stopped
+        except* _Stopped:
+            pass
+        except* Exception:  # logged by _guarded (task_failed)
+            pass
         finally:
             self.notifier.stopping()
-            if self._request_task is not None:
-                tasks.append(self._request_task)
-            for t in tasks:
-                t.cancel()
-            await asyncio.wait(tasks, timeout=0.5)
             self.autopilot.close()
             for o in self.outputs:
                 o.close()
@@ -594,7 +678,11 @@ class Daemon:
             self._log_stalls()
             self.log.info("stopped", **self.snapshot())
             self.notifier.close()
-        return 0
+        return EX_SOFTWARE if self.failure is not None else 0
+
+
+class _Stopped(Exception):
+    """Raised in the task group's body once ``stop`` is set: the group cancels its tasks."""
 
 
 def install_signal_handlers(stop: asyncio.Event) -> None:
@@ -606,7 +694,11 @@ def install_signal_handlers(stop: asyncio.Event) -> None:
 
 async def serve(cfg: DaemonConfig, stop: asyncio.Event | None = None,
                 on_started: Any = None) -> int:
-    """Build the daemon and run it until SIGTERM/SIGINT (or ``stop``)."""
+    """Build the daemon and run it until SIGTERM/SIGINT (or ``stop``).
+
+    The loop's signal handlers go in once the daemon is built: building blocks (files, the
+    model, the dialect), and until then the caller's handlers must be able to interrupt it
+    (``windd run`` exits 0 on a SIGTERM during start-up)."""
     stop = stop or asyncio.Event()
     daemon = Daemon(cfg)
     with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):

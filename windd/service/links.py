@@ -7,6 +7,13 @@ sequence numbers, and later signing state, belong to the connection). Opening a 
 that may block (TCP connect, serial open) runs in a worker thread. A link that is down or
 absent is retried with exponential backoff and logged once per interval; it is never a
 failed start.
+
+A ``udpin`` autopilot link answers whoever sends to its port. Until the vehicle is known it
+writes to the :data:`UDP_SENDERS_KEPT` most recent senders; once the daemon has locked onto
+the vehicle (:meth:`PymavlinkLink.vehicle_heartbeat`) it writes only to the address the
+vehicle's HEARTBEATs come from — a flood from other addresses neither receives the daemon's
+requests and estimates nor grows its list of peers. The peer moves only when the vehicle's
+HEARTBEATs come from another address after ``silence_timeout_s`` without one from the old.
 """
 
 from __future__ import annotations
@@ -30,8 +37,12 @@ OnMessages = Callable[[list[Any], int], None]
 """Callback: (pymavlink messages, local arrival time µs)."""
 
 
+_HEADER_V1 = 6
+"""MAVLink 1 header length: a fresh parser's expected length is this + 2."""
 READ_SIZE = 65536
 """Bytes asked of one TCP recv."""
+UDP_SENDERS_KEPT = 8
+"""A ``udpin`` link writes to at most this many recent senders before the vehicle is known."""
 
 
 def now_us() -> int:
@@ -106,6 +117,12 @@ class PymavlinkLink:
         self._down_since: float | None = None
         self._last_down_log = 0.0
         self._attempts = 0
+        self.rx_addr: Any = None
+        """Source address of the messages being delivered (``udpin`` only)."""
+        self.peer: Any = None
+        """The vehicle's address once known (``udpin`` only): the only one written to."""
+        self._peer_seen = 0.0
+        self._senders: dict[Any, None] = {}
 
     @property
     def up(self) -> bool:
@@ -212,10 +229,49 @@ class PymavlinkLink:
         with contextlib.suppress(RuntimeError):
             self._detach(asyncio.get_running_loop())
 
+    def vehicle_heartbeat(self) -> None:
+        """The locked vehicle's HEARTBEAT is being delivered: on ``udpin``, write to its
+        address from now on (moved only after ``silence_timeout_s`` without one from the
+        old address)."""
+        if self.ep.kind != "udpin" or self.rx_addr is None:
+            return
+        mono = time.monotonic()
+        if self.rx_addr == self.peer:
+            self._peer_seen = mono
+            return
+        if self.peer is None or mono - self._peer_seen > (self.silence_timeout_s or 5.0):
+            if self.peer is not None:
+                self.log.warning("vehicle_address_moved", link=self.name, old=str(self.peer),
+                                 new=str(self.rx_addr))
+            self.peer, self._peer_seen = self.rx_addr, mono
+            self._set_clients()
+        else:
+            self.counters["heartbeats_from_other_address"] += 1
+
+    def _set_clients(self) -> None:
+        conn = self.conn
+        if conn is not None and hasattr(conn, "clients"):
+            conn.clients = {self.peer} if self.peer is not None else set(self._senders)
+
     def _read_chunk(self) -> bytes | None:
         """One non-blocking read: bytes (maybe empty = nothing more), None = closed."""
         conn = self.conn
         kind = self.ep.kind
+        if kind == "udpin":
+            try:
+                data, addr = conn.port.recvfrom(READ_SIZE)
+            except (BlockingIOError, InterruptedError):
+                return b""
+            except OSError:
+                return b""
+            if addr != self.rx_addr:
+                self.rx_addr = addr
+                if self.peer is None and addr not in self._senders:
+                    self._senders[addr] = None
+                    while len(self._senders) > UDP_SENDERS_KEPT:
+                        del self._senders[next(iter(self._senders))]
+                    self._set_clients()
+            return data
         if kind == "tcp":
             try:
                 data = conn.port.recv(READ_SIZE)
@@ -242,6 +298,8 @@ class PymavlinkLink:
         mav = self.conn.mav
         t = now_us()
         msgs: list[Any] = []
+        addr = self.rx_addr
+        udp = self.ep.kind in ("udpin", "udpout")
         for _ in range(64):  # bounded: other work (the ticker) must not starve
             data = self._read_chunk()
             if data is None:
@@ -253,7 +311,18 @@ class PymavlinkLink:
                 break
             if not data:
                 break
+            if self.rx_addr != addr:  # udpin: deliver each sender's messages as its own
+                new = self.rx_addr
+                self.rx_addr = addr
+                self._deliver(msgs, t)
+                msgs, addr, self.rx_addr = [], new, new
             self.counters["rx_bytes"] += len(data)
+            if udp and mav.buf_len():
+                # A datagram holds whole frames: what a previous one left unfinished is junk,
+                # and must not swallow the frames of this one as its "payload".
+                self.counters["udp_partial_frames"] += 1
+                mav.buf, mav.buf_index = bytearray(), 0
+                mav.expected_length = _HEADER_V1 + 2
             try:
                 got = mav.parse_buffer(data)
             except Exception:  # a parser error must never escape into the loop
@@ -265,6 +334,9 @@ class PymavlinkLink:
             # of the reader's syscalls); if more arrived meanwhile the reader fires again.
             if self.ep.kind == "serial" or (self.ep.kind == "tcp" and len(data) < READ_SIZE):
                 break
+        self._deliver(msgs, t)
+
+    def _deliver(self, msgs: list[Any], t: int) -> None:
         if msgs:
             self.last_rx_us = t
             self.counters["rx_msgs"] += len(msgs)
