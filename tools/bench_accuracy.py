@@ -61,6 +61,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from accuracy_metrics import horizontal_metrics, interp_rows, steady_levels, vertical_rmse
+from bench_common import Children, die_with_parent
 
 from windd.baselines import (
     BaselineEstimator,
@@ -186,10 +187,13 @@ PAPER = {
 
 
 # -- running the CLI -----------------------------------------------------------------------
+CHILDREN = Children()
+"""Every ``windd`` subprocess: killed with the benchmark (SIGTERM/SIGINT), never orphaned."""
+
+
 def _windd(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "windd", *args], capture_output=True,
-                          text=True, env=env, check=False)
+    return CHILDREN.run([sys.executable, "-m", "windd", *args], env=env)
 
 
 def _have(command: str) -> bool:
@@ -688,6 +692,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="skip the calibrations without a tunnel (pattern rows; --quick "
                          "skips them too)")
     args = ap.parse_args(argv)
+    CHILDREN.install()
     scenarios = args.scenarios.split(",") if args.scenarios else list(VALIDATION)
     unknown = set(scenarios) - set(VALIDATION)
     if unknown:
@@ -720,7 +725,7 @@ def main(argv: list[str] | None = None) -> int:
                                          sim_dir(*t), dur[t[1]]), tasks))
 
     # 2. calibrate per seed, 3. evaluate per (seed, scenario)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+    with ProcessPoolExecutor(max_workers=args.jobs, initializer=die_with_parent) as pool:
         cal_f = {seed: pool.submit(calibrate, VEHICLE, [sim_dir(seed, sc) for sc in cal],
                                    work / f"seed{seed}" / "model.npz", sel) for seed in seeds}
         pat_f = {(seed, row): pool.submit(calibrate_pattern, VEHICLE,

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
 import os
 import re
+import signal
 import statistics
+import subprocess
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -47,3 +52,44 @@ def collect_lines(stream, sink: list[str]) -> None:
     """Append every line of ``stream`` to ``sink`` (run in a thread: drains a pipe)."""
     for line in stream:
         sink.append(line)
+
+
+def die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """In a child process: have the kernel send it ``sig`` when its parent exits (Linux
+    ``prctl(PR_SET_PDEATHSIG)``; a no-op elsewhere), so a benchmark's workers never outlive
+    it. Use as a ``ProcessPoolExecutor`` initializer."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(sig), 0, 0, 0)
+
+
+class Children:
+    """A benchmark's child processes: on SIGTERM or SIGINT to the benchmark every one of them
+    is killed before it exits (143/130), so a timed-out run leaves nothing behind."""
+
+    def __init__(self) -> None:
+        self.procs: set[subprocess.Popen] = set()
+        self._lock = threading.Lock()
+
+    def install(self) -> None:
+        for s in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(s, self._stop)
+
+    def _stop(self, signum: int, frame: object) -> None:
+        with self._lock:
+            for p in self.procs:
+                with contextlib.suppress(OSError):
+                    p.kill()
+        os._exit(128 + signum)  # pool workers follow (die_with_parent)
+
+    def run(self, args: list[str], **kw) -> subprocess.CompletedProcess:
+        """``subprocess.run(args, capture_output=True, text=True, **kw)``, tracked."""
+        p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             **kw)
+        with self._lock:
+            self.procs.add(p)
+        try:
+            out, err = p.communicate()
+        finally:
+            with self._lock:
+                self.procs.discard(p)
+        return subprocess.CompletedProcess(args, p.returncode, out, err)

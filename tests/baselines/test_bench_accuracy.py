@@ -2,23 +2,28 @@
 
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests import subproc
+
 ROOT = Path(__file__).resolve().parents[2]
+QUICK_LIMIT_S = 1500.0
+pytestmark = pytest.mark.timeout(QUICK_LIMIT_S + 60)  # the module fixture runs the benchmark
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory: pytest.TempPathFactory) -> dict:
     work = tmp_path_factory.mktemp("bench")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    r = subprocess.run([sys.executable, str(ROOT / "tools" / "bench_accuracy.py"), "--quick",
-                        "--seeds", "1", "--jobs", "2", "--work", str(work)],
-                       capture_output=True, text=True, env=env, timeout=240, check=False)
+    # In its own process group, killed whole on a timeout: no orphaned workers. The limit
+    # is generous (≈ 5× a quiet 2-core machine's run): a slow machine must still pass.
+    r = subproc.run([sys.executable, str(ROOT / "tools" / "bench_accuracy.py"), "--quick",
+                     "--seeds", "1", "--jobs", "2", "--work", str(work)], timeout=QUICK_LIMIT_S,
+                    env=env)
     assert r.returncode == 0, r.stderr[-2000:]
     lines = r.stdout.strip().splitlines()
     return {"json": json.loads(lines[-1]), "text": r.stdout}

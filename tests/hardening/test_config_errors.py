@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
-import subprocess
 import sys
 import typing
 import zipfile
@@ -22,6 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
+from tests import subproc
 from tests.service.harness import MODEL, ROOT, VEHICLE
 from windd.cli import main
 from windd.config import VehicleConfig, load_vehicle
@@ -170,7 +170,7 @@ def test_vehicle_file_errors(tmp_path, capsys, case):
     _one_error(capsys, str(f), key)
 
 
-@pytest.mark.timeout(10)
+@pytest.mark.timeout(40)
 @pytest.mark.parametrize("case", DAEMON_CASES, ids=[c[0] for c in DAEMON_CASES])
 def test_daemon_config_errors(tmp_path, capsys, case):
     _, key, doc = case
@@ -264,7 +264,7 @@ MODEL_CASES = {
 }
 
 
-@pytest.mark.timeout(10)
+@pytest.mark.timeout(40)
 @pytest.mark.parametrize("via", ["check-config", "run"])
 @pytest.mark.parametrize("name", list(MODEL_CASES))
 def test_model_errors(tmp_path, capsys, via, name):
@@ -279,11 +279,10 @@ def test_model_errors(tmp_path, capsys, via, name):
     _one_error(capsys, str(m), words)
 
 
-@pytest.mark.timeout(30)
+@pytest.mark.timeout(120)
 def test_windd_run_process_exits_78_with_one_line(tmp_path):
     f = _write(tmp_path / "windd.yaml", _set(_daemon_doc(), "max_age", "imu_ms", 0))
-    p = subprocess.run([sys.executable, "-m", "windd", "run", "--config", str(f)],
-                       capture_output=True, text=True, cwd=ROOT, timeout=25,
-                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    p = subproc.run([sys.executable, "-m", "windd", "run", "--config", str(f)], cwd=ROOT,
+                    timeout=100, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert p.returncode == EX_CONFIG
     assert p.stderr.strip().count("\n") == 0 and "max_age.imu_ms" in p.stderr

@@ -114,7 +114,7 @@ def _key_file(tmp: Path) -> Path:
     return p
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(480)
 @pytest.mark.parametrize("vehicle_key, why", [(bytes(range(1, 33)), "bad signature"),
                                               (None, "unsigned")])
 def test_signing_rejections_say_which_system_and_why(tmp_path, vehicle_key, why):

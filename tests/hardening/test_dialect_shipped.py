@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from tests import subproc
 from tests.service.harness import ROOT, VEHICLE, sim_vehicle
 
 
@@ -64,14 +65,13 @@ def _first(events: list[dict], name: str) -> dict:
     return next(e for e in events if e.get("event") == name)
 
 
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(900)
 def test_pip_install_ships_the_dialect(tmp_path):
     """``pip install --target`` (the package built as a wheel, not editable): the daemon
     loads the shipped dialect and writes nothing to its cache."""
     site = tmp_path / "site"
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q",
-                        "--target", str(site), str(ROOT)], capture_output=True, text=True,
-                       timeout=540)
+    r = subproc.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+                     str(site), str(ROOT)], timeout=780)
     assert r.returncode == 0, r.stderr[-3000:]
     assert (site / "windd" / "mavlink" / "generated" / "windd.py").exists()
     cache = tmp_path / "cache"
@@ -84,7 +84,7 @@ def test_pip_install_ships_the_dialect(tmp_path):
     assert list(cache.iterdir()) == []
 
 
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(900)
 def test_without_a_shipped_dialect_it_is_generated_before_ready(tmp_path):
     cache = tmp_path / "cache"
     cache.mkdir()

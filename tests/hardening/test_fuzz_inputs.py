@@ -57,7 +57,7 @@ def _pipeline() -> tuple[Pipeline, PackingSink, Hover]:
     return pl, sink, hover
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_bulk_random_and_mutated_frames():
     pl = Pipeline()
     sink = PackingSink()
@@ -85,7 +85,7 @@ _step = st.tuples(st.sampled_from(ABSURD_KINDS), st.sampled_from(TIME_STEPS_US),
                   st.integers(0, 3))
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(480)
 @settings(max_examples=250, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(_step, min_size=1, max_size=25))

@@ -39,7 +39,7 @@ def _hostile_frames(sysid: int, compid: int) -> list[bytes]:
     return out
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_nothing_from_a_ground_station_gets_in(tmp_path):
     gcs = GcsListener()
     with socket.socket() as s:

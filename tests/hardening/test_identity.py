@@ -39,7 +39,7 @@ def _events(path, name):
     return out
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(480)
 def test_a_second_vehicle_on_the_link_is_ignored(tmp_path):
     port = free_udp_port()
     gcs = GcsListener()

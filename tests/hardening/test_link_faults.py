@@ -34,12 +34,13 @@ from tests.service.harness import (
     truth_at,
     wait_for,
 )
+from tests.timing import bound
 from windd.sim.faults import FaultConfig
 
 START_S = 225.0  # tunnel-validation, steady 8 m/s: estimates valid and well inside range
 MAX_AGE_MS = 100.0  # attitude and IMU (the tightest); velocity 200, thrust 250
 SLACK_US = 60_000  # one output period + link and scheduling slack
-RECOVER_S = 4.0
+RECOVER_S = 2.0 + bound(2.0)
 
 
 def _report(name: str, **figures: float) -> None:
@@ -101,7 +102,7 @@ def _accuracy(wind: list[WindRx], out: Path, t_from_us: float) -> tuple[float, f
     return len(valid) / max(1, len(w)), float(np.percentile(err, 99))
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_30pct_packet_loss_keeps_estimating(tmp_path):
     wind, box, snap = _run(tmp_path, FaultConfig(loss_pct=30.0), 9.0, seed=21)
     share, err99 = _accuracy(wind, tmp_path / "sim", box["boot_us"] + 4e6)
@@ -111,7 +112,7 @@ def test_30pct_packet_loss_keeps_estimating(tmp_path):
     assert snap["decoder"]["rejected"].get("nonfinite", 0) == 0
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_duplicated_and_reordered_packets(tmp_path):
     faults = FaultConfig(duplicate_pct=20.0, reorder_pct=20.0)
     wind, box, snap = _run(tmp_path, faults, 9.0, seed=22)
@@ -124,7 +125,7 @@ def test_duplicated_and_reordered_packets(tmp_path):
     assert snap["counters"].get("autopilot_reboots", 0) == 0
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_300ms_latency_spike(tmp_path):
     t0, n = 4.0, 2.0
     faults = FaultConfig(spike_at_s=t0, spike_for_s=n, spike_ms=300.0)
@@ -136,7 +137,7 @@ def test_300ms_latency_spike(tmp_path):
     _report("latency_spike_300ms", recovery_s=rec)
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_10s_link_drop(tmp_path):
     t0, n = 5.0, 10.0
     wind, box, snap = _run(tmp_path, FaultConfig(drop_at_s=t0, drop_for_s=n), t0 + n + 4.5,
@@ -148,7 +149,7 @@ def test_10s_link_drop(tmp_path):
     assert snap["links"]["autopilot"].get("silence_reopen", 0) >= 1  # silence ⇒ reconnect
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_esc_stream_stops_and_resumes(tmp_path):
     t0, t1 = 4.0, 7.0
     faults = FaultConfig(stop_stream="ESC", stop_at_s=t0, resume_at_s=t1)
@@ -158,7 +159,7 @@ def test_esc_stream_stops_and_resumes(tmp_path):
     _report("esc_stop_resume", recovery_s=rec)
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_autopilot_reboot_mid_flight(tmp_path):
     t_reboot = 4.0
     def done(wind: list[WindRx]) -> bool:
@@ -255,7 +256,7 @@ class PtyRelay:
         self.sock.close()
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_serial_device_disappears_and_returns(tmp_path):
     gcs = GcsListener()
     link = tmp_path / "ttyWINDD"

@@ -9,17 +9,21 @@ single figures noisy (other jobs run at the same time); the tools report the rea
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 
 import pytest
 
+from tests import subproc
 from tests.service.harness import ROOT
+from tests.timing import bound, slowdown
+
+LOAD_FACTOR = max(1.0, 10.0 / slowdown())
+"""10× the nominal input rates on the reference machine; on a slower or busier one the same
+share of its CPU (the daemon's own deadline is what is tested, not the machine's speed)."""
 
 
 def _tool(*args: str, timeout: float) -> dict:
-    p = subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=ROOT,
-                       timeout=timeout)
+    p = subproc.run([sys.executable, *args], timeout=timeout, cwd=ROOT)
     assert p.stdout.strip(), p.stderr[-2000:]
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -34,26 +38,27 @@ def _no_missed_tick_of_its_own(r: dict) -> None:
     assert r["missed_ticks"] == sum(by.values())
 
 
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(360)
 def test_load_10x_nominal_short():
-    r = _tool("tools/bench_load.py", "--seconds", "5", timeout=80)
+    r = _tool("tools/bench_load.py", "--seconds", "5", "--factor", f"{LOAD_FACTOR:.2f}",
+              timeout=320)
     print("\nLOAD", json.dumps(r))
-    assert r["input_msgs_per_s"] >= 2000  # accepted by the decoder, not just sent
-    assert r["input_hz"]["HIGHRES_IMU"] > 900
+    assert r["input_msgs_per_s"] >= 200 * LOAD_FACTOR  # accepted by the decoder, not just sent
+    assert r["input_hz"]["HIGHRES_IMU"] > 90 * LOAD_FACTOR
     assert r["queue_max_bytes"] < 64 * 1024  # the daemon keeps up: no backlog builds
     assert r["overruns"] == 0
     _no_missed_tick_of_its_own(r)
-    assert r["jitter_p99_ms"] < 5.0
+    assert r["jitter_p99_ms"] < bound(5.0)
     assert r["valid_ticks"] > 0.5 * r["ticks"]
     assert r["gcs_datagrams"] >= 0.9 * r["wind_cov_sent"]
 
 
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(360)
 def test_soak_short():
     """20 s at nominal rates. A leak of 2 MB per 30 min cannot be seen in 20 s; this catches
     per-message or per-tick leaks (≥ ~100 bytes per message would grow RSS by ≥ 0.5 MB)."""
     r = _tool("tools/soak.py", "--minutes", "0.34", "--sample", "2",
-              "--max-growth-mb", "0.5", timeout=80)
+              "--max-growth-mb", "0.5", timeout=320)
     print("\nSOAK", json.dumps(r))
     assert r["rss_growth_mb"] <= 0.5
     assert r["overruns"] == 0

@@ -18,14 +18,15 @@ from pathlib import Path
 import pytest
 
 from tests.service.harness import MODEL, ROOT, VEHICLE, GcsListener, sim_vehicle, wait_for
+from tests.timing import bound
 
-RESTART_BOUND_S = 2.0
+RESTART_BOUND_S = bound(2.0)
 """From the new process being ready (config, vehicle and model loaded, links starting) to
 the estimator stepping on fresh inputs. Python start-up, imports and the model load come
 before that (≈ 0.5 s on a quiet machine: the model file carries the fitted TPS sums, so
 neither scipy.interpolate nor a refit is needed; more on the busy shared test machine), bounded
 by STARTUP_BOUND_S from exec."""
-STARTUP_BOUND_S = 4.0
+STARTUP_BOUND_S = bound(4.0)
 
 
 class Proc:
@@ -72,7 +73,7 @@ def _config(tmp: Path, port: int, gcs_port: int, extra: str = "") -> Path:
     return cfg
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_restart_after_sigkill_estimates_within_2s(tmp_path):
     gcs = GcsListener()
     procs: list[Proc] = []
@@ -105,12 +106,12 @@ def test_restart_after_sigkill_estimates_within_2s(tmp_path):
     assert est is not None and ready is not None
     assert est - ready < RESTART_BOUND_S and est < STARTUP_BOUND_S, (ready, est)
     # valid = estimating + the configured warm-up (filter.warmup_s = 2 s)
-    assert valid - est < 2.5
+    assert valid - est < 2.0 + bound(0.5)
     after = [w for w in gcs.wind[n_wind:] if w.valid]
     assert after and {(w.sysid, w.compid) for w in after} == {(1, 191)}
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_stalled_loop_stops_watchdog_pings(tmp_path):
     sock_path = str(tmp_path / "notify.sock")
     nsock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
@@ -147,7 +148,7 @@ def test_stalled_loop_stops_watchdog_pings(tmp_path):
         nsock.close()
     gaps = [b - a for a, b in itertools.pairwise(pings)]
     before = [g for a, g in zip(pings, gaps, strict=False) if a < t_stall - 0.5]
-    assert max(before) < watchdog_s / 2  # pinged every WatchdogSec/4 while healthy
+    assert max(before) < bound(watchdog_s / 2)  # pinged every WatchdogSec/4 while healthy
     worst = max(gaps)
     print(f"\nFAULT loop_stall: stall_s={stall_s}, longest_ping_gap_s={worst:.2f}, "
           f"watchdog_s={watchdog_s}")

@@ -123,7 +123,7 @@ def _cfg(port: int, gcs_port: int, signing: dict):
         cfg.autopilot, signing=load(SigningConfig, signing)))
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_signed_link_live(tmp_path):
     """Both ends signed: the vehicle drops unsigned frames, so valid estimates (which need
     the daemon's SET_MESSAGE_INTERVAL requests) prove the daemon signs what it sends."""
@@ -145,7 +145,7 @@ def test_signed_link_live(tmp_path):
     assert read_timestamp(ts_file) is not None  # saved at exit
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 @pytest.mark.parametrize("allow", [False, True])
 def test_unsigned_vehicle_rejected_unless_allowed(tmp_path, allow):
     kf = _key_file(tmp_path)

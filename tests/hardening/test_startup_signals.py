@@ -26,7 +26,7 @@ def _opened_by_the_daemon(fifo, p) -> int | None:
     return None
 
 
-@pytest.mark.timeout(180)
+@pytest.mark.timeout(300)
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stop_signal_during_start_up_exits_0(tmp_path, sig):
     fifo = tmp_path / "model.npz"

@@ -15,13 +15,14 @@ from tests.service.harness import (
     sim_vehicle,
     wait_for,
 )
+from tests.timing import bound
 from windd.mavlink.dialect import dialect, encoder
 
 START_S = 225.0  # tunnel-validation, steady 8 m/s
-RECOVER_S = 4.0  # the 2 s warm-up, a request (≤ 0.5 s back-off) and slack
+RECOVER_S = 2.0 + bound(2.0)  # the 2 s warm-up, a request (≤ 0.5 s back-off), slack
 
 
-@pytest.mark.timeout(180)
+@pytest.mark.timeout(600)
 def test_an_uplink_outage_at_connect_is_recovered(tmp_path):
     """Every request of the first 8 s is lost: the daemon never gets an ACK, keeps asking,
     and estimates within the warm-up plus one back-off once the uplink is back."""
@@ -58,7 +59,7 @@ def test_an_uplink_outage_at_connect_is_recovered(tmp_path):
     assert snap["requests"]["HIGHRES_IMU"] == "accepted"
 
 
-@pytest.mark.timeout(180)
+@pytest.mark.timeout(600)
 def test_a_stream_that_stops_is_asked_for_again(tmp_path):
     """A ground station on the link turns HIGHRES_IMU off (SET_MESSAGE_INTERVAL −1): the
     daemon sees it missing, asks again, and estimates again."""

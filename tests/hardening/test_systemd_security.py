@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import re
 import shutil
-import subprocess
 
 import pytest
 
+from tests import subproc
 from tests.service.harness import ROOT
 
 UNIT = ROOT / "systemd" / "windd.service"
@@ -20,8 +20,8 @@ def _analyze() -> str:
     tool = shutil.which("systemd-analyze")
     if tool is None:
         pytest.skip("systemd-analyze not installed (Debian package 'systemd')")
-    p = subprocess.run([tool, "security", "--offline=true", "--no-pager", str(UNIT)],
-                       capture_output=True, text=True, timeout=60)
+    p = subproc.run([tool, "security", "--offline=true", "--no-pager", str(UNIT)],
+                    timeout=240)
     if "Overall exposure level" not in p.stdout:
         pytest.skip(f"systemd-analyze security --offline unsupported here: {p.stderr[-300:]}")
     return p.stdout

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 
 import pytest
 
@@ -27,7 +28,7 @@ def _failed(log) -> list[dict]:
     return out
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(480)
 @pytest.mark.parametrize("where", ["tick", "input"])
 def test_a_crash_stops_the_daemon_with_exit_70(tmp_path, where):
     gcs = GcsListener()
@@ -53,7 +54,7 @@ def test_a_crash_stops_the_daemon_with_exit_70(tmp_path, where):
                 setattr(target, name, broken)
                 assert wait_for(lambda: not d.thread.is_alive(), 60), "a zombie"
                 n_hb = len(gcs.heartbeats)
-                wait_for(lambda: False, 1.5)
+                time.sleep(1.5)
                 assert len(gcs.heartbeats) == n_hb  # heartbeats stopped with it
     finally:
         gcs.close()
@@ -64,7 +65,7 @@ def test_a_crash_stops_the_daemon_with_exit_70(tmp_path, where):
     assert "broken" in ev["traceback"]
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(480)
 def test_serve_returns_70_when_a_task_fails(tmp_path):
     """What ``windd run`` returns (``asyncio.run(serve(cfg))``)."""
     cfg = daemon_config("tcp:127.0.0.1:9", [])

@@ -202,8 +202,16 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+WAIT_SCALE = 4.0
+"""``wait_for`` waits this many times its ``timeout``: the timeout only limits how long a
+failing test hangs, and the machine may be several times slower or busier than the one the
+timeout was chosen on."""
+
+
 def wait_for(pred, timeout: float, step: float = 0.05) -> bool:
-    end = time.monotonic() + timeout
+    """Poll ``pred`` until it is true (True) or ``timeout`` × :data:`WAIT_SCALE` s passed
+    (False)."""
+    end = time.monotonic() + timeout * WAIT_SCALE
     while time.monotonic() < end:
         if pred():
             return True

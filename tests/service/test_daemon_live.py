@@ -19,6 +19,7 @@ have settled (5-s SD < 0.3 m/s per axis).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -49,7 +50,7 @@ def _tolerance_h() -> float:
     return 3.0 * math.sqrt(2.0) * SPEED * G_MASS * ACCEL_BIAS / f
 
 
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(360)
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_live_flavour(tmp_path, flavour):
     out = tmp_path / "sim"
@@ -61,7 +62,7 @@ def test_live_flavour(tmp_path, flavour):
                                 output={"wind_cov_hz": 10.0})
             with DaemonThread(cfg, tmp_path / "daemon.log") as d:
                 assert wait_for(lambda: len([w for w in gcs.wind if w.valid]) > 5, 15)
-                wait_for(lambda: False, RUN_S - 5)
+                time.sleep(RUN_S - 5)
                 daemon = d.daemon
                 assert daemon is not None
                 snap = daemon.snapshot()

@@ -21,7 +21,7 @@ from windd.sim.faults import FaultConfig
 START_S = 225.0  # tunnel-validation, steady 8 m/s: estimates are valid
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_stopped_esc_stream_turns_output_nan_within_max_age(tmp_path):
     stop_at, resume_at, max_age_ms, out_hz = 5.0, 8.0, 250.0, 25.0
     faults = FaultConfig(stop_stream="ESC", stop_at_s=stop_at, resume_at_s=resume_at)
@@ -53,7 +53,7 @@ def test_stopped_esc_stream_turns_output_nan_within_max_age(tmp_path):
     assert back.time_usec - resume_us < 3.0e6
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_reboot_resets_and_rerequests(tmp_path):
     gcs = GcsListener()
     try:
@@ -80,7 +80,7 @@ def test_reboot_resets_and_rerequests(tmp_path):
     assert not after[0].valid  # no estimate carried across the reboot
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_gcs_that_goes_away_and_returns(tmp_path):
     udp = GcsListener()
     port_udp = udp.port

@@ -26,7 +26,7 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 @pytest.mark.skipif(not MAVPROXY.exists(), reason="MAVProxy not installed in this venv")
 def test_mavproxy_decodes_wind_cov(tmp_path):
     port = _free_udp_port()

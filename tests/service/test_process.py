@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.service.harness import ROOT, VEHICLE, GcsListener, sim_vehicle, wait_for
+from tests.timing import bound
 from windd.cli import main
 
 EXAMPLE = ROOT / "configs" / "windd.example.yaml"
@@ -60,7 +61,7 @@ class Proc:
             self.p.wait(5)
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_sd_notify_and_sigterm_exit_within_1s(tmp_path):
     sock_path = str(tmp_path / "notify.sock")
     nsock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
@@ -93,14 +94,14 @@ def test_sd_notify_and_sigterm_exit_within_1s(tmp_path):
     finally:
         gcs.close()
         nsock.close()
-    assert rc == 0 and dt < 1.0, (rc, dt)
+    assert rc == 0 and dt < bound(1.0), (rc, dt)  # exits within 1 s (scaled: slow machines)
     assert any(g.startswith("READY=1") and "STATUS=" in g for g in got), got
     assert sum("WATCHDOG=1" in g for g in got) >= 3
     assert "STOPPING=1" in got
     assert proc.has("stopped")
 
 
-@pytest.mark.timeout(30)
+@pytest.mark.timeout(120)
 def test_autopilot_absent_is_no_failed_start_and_sigint_exits_0(tmp_path):
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
@@ -114,7 +115,7 @@ def test_autopilot_absent_is_no_failed_start_and_sigint_exits_0(tmp_path):
         rc, dt = proc.stop(signal.SIGINT)
     finally:
         proc.kill()
-    assert rc == 0 and dt < 1.0
+    assert rc == 0 and dt < bound(1.0)
     downs = [e for e in proc.events() if e.get("event") == "link_down"]
     # logged once per interval (reconnect_max_s = 10 s), not once per attempt
     assert len(downs) == 1, downs

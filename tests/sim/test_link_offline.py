@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import itertools
 import os
-import subprocess
 import sys
 from collections import Counter
 from pathlib import Path
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 from link_kinematic import KinematicVehicle, boot_times_s, rate_hz, read_tlog
 
+from tests import subproc
 from windd.sim.offline import TRUTH_COLUMNS, run_offline
 
 MAVLOGDUMP = Path(sys.executable).with_name("mavlogdump.py")
@@ -116,8 +116,8 @@ def test_no_anemometer_indoors(px4_run):
 
 def _mavlogdump(path: Path, *extra: str) -> str:
     env = dict(os.environ, MAVLINK20="1")
-    p = subprocess.run([sys.executable, str(MAVLOGDUMP), *extra, str(path)],
-                       capture_output=True, text=True, timeout=60, env=env)
+    p = subproc.run([sys.executable, str(MAVLOGDUMP), *extra, str(path)], timeout=240,
+                    env=env)
     assert p.returncode == 0, p.stderr[-2000:]
     return p.stdout
 
