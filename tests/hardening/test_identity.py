@@ -2,9 +2,9 @@
 ignores (and counts) every other one — no identity switch, no false reboot, WIND_COV only
 under the locked system id and in its time base.
 
-Live over real UDP: the simulated vehicle sends to the daemon's ``udpin`` port, a second
-vehicle (its own system id, clock and telemetry) sends to the same port from another
-address."""
+Live over real UDP: the simulated vehicle sends to the daemon's ``udpin`` port through a
+relay; a second vehicle (its own system id, clock and telemetry) sends to the same port from
+another address, or — as a router merging two vehicles would — from the vehicle's address."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import json
 
 import pytest
 
-from tests.hardening.udp_tools import Sender, second_vehicle
+from tests.hardening.udp_tools import Sender, UdpRelay, second_vehicle
 from tests.service.harness import (
     DaemonThread,
     GcsListener,
@@ -40,20 +40,23 @@ def _events(path, name):
 
 
 @pytest.mark.timeout(480)
-def test_a_second_vehicle_on_the_link_is_ignored(tmp_path):
+@pytest.mark.parametrize("via", ["another address", "the vehicle's address"])
+def test_a_second_vehicle_on_the_link_is_ignored(tmp_path, via):
     port = free_udp_port()
+    relay = UdpRelay(port)
     gcs = GcsListener()
     log = tmp_path / "daemon.log"
     try:
         with sim_vehicle(tmp_path / "sim", seed=41, start_s=START_S, duration_s=60.0,
-                         link=f"udpout:127.0.0.1:{port}") as (_, box):
+                         link=f"udpout:127.0.0.1:{relay.port}") as (_, box):
             cfg = daemon_config(f"udpin:127.0.0.1:{port}", [f"udpout:127.0.0.1:{gcs.port}"],
                                 output={"wind_cov_hz": 25})
             with DaemonThread(cfg, log_path=log) as d:
                 assert wait_for(lambda: sum(w.valid for w in gcs.wind) > 25, 60)
                 n_before = len(gcs.wind)
+                sock = relay.daemon_side if via == "the vehicle's address" else None
                 other = Sender(("127.0.0.1", port), second_vehicle(9, boot_s=3.0),
-                               duration_s=6.0).start()
+                               duration_s=6.0, sock=sock).start()
                 try:
                     assert wait_for(lambda: other.done, 60)
                     wait_for(lambda: len(gcs.wind) > n_before + 25 * 7, 30)
@@ -63,13 +66,17 @@ def test_a_second_vehicle_on_the_link_is_ignored(tmp_path):
                 assert d.thread.is_alive()
     finally:
         gcs.close()
+        relay.close()
     assert other.sent > 1000
     assert snap["system_id"] == 1
     c = snap["counters"]
     assert c.get("autopilot_reboots", 0) == 0
     assert c.get("estimator_resets", 0) == 1  # the start, nothing since
     assert c["other_vehicle_heartbeats"] >= 5
-    assert snap["decoder"]["rejected"]["other_system"] > 1000
+    if via == "another address":  # dropped by the link: only its HEARTBEATs get through
+        assert snap["links"]["autopilot"]["foreign_frames"] > 1000
+    else:  # the same address: the decoder refuses the other system's telemetry
+        assert snap["decoder"]["rejected"]["other_system"] > 1000
     assert {(w.sysid, w.compid) for w in gcs.wind} == {(1, 191)}
     stamps = [w.time_usec for w in gcs.wind if w.time_usec]
     assert all(b >= a for a, b in itertools.pairwise(stamps)), "time stepped back"

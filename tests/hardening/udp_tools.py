@@ -2,9 +2,11 @@
 
 :class:`UdpRelay` sits between a vehicle that sends to it (``windd sim --link
 udpout:127.0.0.1:<relay.port>``) and a daemon on ``udpin``: it forwards both ways, can drop
-the uplink (daemon → vehicle) while ``uplink_down`` is set, and can inject frames towards
-the vehicle (as a ground station would). :class:`Sender` sends frames from its own socket
-(another address: an attacker, a second vehicle) to the daemon's port on a schedule.
+the uplink (daemon → vehicle) while ``uplink_down`` is set, can inject frames towards
+the vehicle (as a ground station would), and follows the vehicle's clock
+(``vehicle_time_us``, from the ATTITUDE frames it forwards: what an eavesdropper knows).
+:class:`Sender` sends frames from its own socket (another address: an attacker, a second
+vehicle) to the daemon's port on a schedule.
 :func:`second_vehicle` builds another vehicle's telemetry (its own system id and clock).
 """
 
@@ -33,6 +35,9 @@ class UdpRelay:
         self.vehicle_addr: tuple[str, int] | None = None
         self.uplink_down = threading.Event()
         self.up_dropped = self.up_sent = self.down_sent = 0
+        self.vehicle_time_us: int | None = None
+        self._parser = dialect().MAVLink(None)
+        self._parser.robust_parsing = True
         self._stop = threading.Event()
         self._th = threading.Thread(target=self._run, daemon=True, name="udp-relay")
         self._th.start()
@@ -55,11 +60,21 @@ class UdpRelay:
                     self.vehicle_addr = addr
                     self.daemon_side.sendto(data, self.daemon_addr)
                     self.down_sent += 1
+                    self._follow_clock(data)
                 elif self.uplink_down.is_set() or self.vehicle_addr is None:
                     self.up_dropped += 1
                 else:
                     self.vehicle_side.sendto(data, self.vehicle_addr)
                     self.up_sent += 1
+
+    def _follow_clock(self, data: bytes) -> None:
+        try:
+            msgs = self._parser.parse_buffer(data) or []
+        except Exception:
+            return
+        for m in msgs:
+            if m.get_type() == "ATTITUDE":
+                self.vehicle_time_us = m.time_boot_ms * 1000
 
     def close(self) -> None:
         self._stop.set()
@@ -73,12 +88,17 @@ FrameSource = Callable[[float], list[bytes]]
 
 
 class Sender:
-    """Sends ``source(elapsed)`` every ``period_s`` from its own UDP socket to ``target``."""
+    """Sends ``source(elapsed)`` every ``period_s`` from its own UDP socket to ``target`` —
+    or, given ``sock`` (a relay's ``daemon_side``), from that socket's address: as if from
+    the vehicle (a router merging streams, or a spoofed source address)."""
 
     def __init__(self, target: tuple[str, int], source: FrameSource, period_s: float = 0.02,
-                 duration_s: float | None = None) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
+                 duration_s: float | None = None, sock: socket.socket | None = None) -> None:
+        self._own = sock is None
+        if sock is None:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.bind(("127.0.0.1", 0))
+        self.sock = sock
         self.target, self.source, self.period_s = target, source, period_s
         self.duration_s = duration_s
         self.sent = 0
@@ -113,7 +133,8 @@ class Sender:
         self._stop.set()
         if self._th.is_alive():
             self._th.join(2)
-        self.sock.close()
+        if self._own:
+            self.sock.close()
 
 
 def second_vehicle(system_id: int = 9, boot_s: float = 3.0, heartbeat: bool = True

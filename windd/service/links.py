@@ -8,12 +8,15 @@ that may block (TCP connect, serial open) runs in a worker thread. A link that i
 absent is retried with exponential backoff and logged once per interval; it is never a
 failed start.
 
-A ``udpin`` autopilot link answers whoever sends to its port. Until the vehicle is known it
-writes to the :data:`UDP_SENDERS_KEPT` most recent senders; once the daemon has locked onto
-the vehicle (:meth:`PymavlinkLink.vehicle_heartbeat`) it writes only to the address the
-vehicle's HEARTBEATs come from — a flood from other addresses neither receives the daemon's
-requests and estimates nor grows its list of peers. The peer moves only when the vehicle's
-HEARTBEATs come from another address after ``silence_timeout_s`` without one from the old.
+A UDP autopilot link hears whoever sends to its port. Until the vehicle is known a
+``udpin`` link writes to the :data:`UDP_SENDERS_KEPT` most recent senders; once the daemon
+has locked onto the vehicle (:meth:`PymavlinkLink.vehicle_heartbeat`) the link knows the
+vehicle's address (the one its HEARTBEATs come from): it writes only there, and of what
+other addresses send it passes on only HEARTBEATs (so other systems are still seen) and
+counts the rest as ``foreign_frames`` — a flood or a spoofer on another address neither
+reaches the estimator nor receives the daemon's requests and estimates. The vehicle's
+address moves only when its HEARTBEATs come from another one after ``silence_timeout_s``
+without one from the old (an autopilot or router restarted on a new port).
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ _HEADER_V1 = 6
 """MAVLink 1 header length: a fresh parser's expected length is this + 2."""
 READ_SIZE = 65536
 """Bytes asked of one TCP recv."""
+_UDP = ("udpin", "udpout")
 UDP_SENDERS_KEPT = 8
 """A ``udpin`` link writes to at most this many recent senders before the vehicle is known."""
 
@@ -230,10 +234,10 @@ class PymavlinkLink:
             self._detach(asyncio.get_running_loop())
 
     def vehicle_heartbeat(self) -> None:
-        """The locked vehicle's HEARTBEAT is being delivered: on ``udpin``, write to its
-        address from now on (moved only after ``silence_timeout_s`` without one from the
+        """The locked vehicle's HEARTBEAT is being delivered: on UDP, its address is the
+        vehicle's from now on (moved only after ``silence_timeout_s`` without one from the
         old address)."""
-        if self.ep.kind != "udpin" or self.rx_addr is None:
+        if self.ep.kind not in _UDP or self.rx_addr is None:
             return
         mono = time.monotonic()
         if self.rx_addr == self.peer:
@@ -257,7 +261,7 @@ class PymavlinkLink:
         """One non-blocking read: bytes (maybe empty = nothing more), None = closed."""
         conn = self.conn
         kind = self.ep.kind
-        if kind == "udpin":
+        if kind in _UDP:
             try:
                 data, addr = conn.port.recvfrom(READ_SIZE)
             except (BlockingIOError, InterruptedError):
@@ -266,7 +270,7 @@ class PymavlinkLink:
                 return b""
             if addr != self.rx_addr:
                 self.rx_addr = addr
-                if self.peer is None and addr not in self._senders:
+                if kind == "udpin" and self.peer is None and addr not in self._senders:
                     self._senders[addr] = None
                     while len(self._senders) > UDP_SENDERS_KEPT:
                         del self._senders[next(iter(self._senders))]
@@ -299,7 +303,7 @@ class PymavlinkLink:
         t = now_us()
         msgs: list[Any] = []
         addr = self.rx_addr
-        udp = self.ep.kind in ("udpin", "udpout")
+        udp = self.ep.kind in _UDP
         for _ in range(64):  # bounded: other work (the ticker) must not starve
             data = self._read_chunk()
             if data is None:
@@ -337,6 +341,11 @@ class PymavlinkLink:
         self._deliver(msgs, t)
 
     def _deliver(self, msgs: list[Any], t: int) -> None:
+        peer = self.peer
+        if peer is not None and msgs and self.rx_addr != peer:
+            keep = [m for m in msgs if m.get_type() == "HEARTBEAT"]
+            self.counters["foreign_frames"] += len(msgs) - len(keep)
+            msgs = keep
         if msgs:
             self.last_rx_us = t
             self.counters["rx_msgs"] += len(msgs)

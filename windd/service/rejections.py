@@ -3,7 +3,8 @@ logged at once, not only folded into the periodic counters.
 
 Checked every :data:`CHECK_S`: for each decoder rejection kind (except the everyday
 ``ignored`` and ``superseded``), link parse errors, and signing rejections per sending
-system, the count since the last check. A kind at or above ``min_per_s`` (signing: any
+system, and frames from another address than the vehicle's (UDP), the count since the last
+check. A kind at or above ``min_per_s`` (signing: any
 frame) gets one warning, then at most one per ``interval_s`` (the next says how many frames
 were rejected since the last one). Signing rejections read "N frames from system S
 rejected: bad signature" (wrong key) or "... unsigned" (an unsigned sender).
@@ -79,6 +80,11 @@ class RejectionMonitor:
         if self._due("link", n, now, threshold):
             self._warn("frames_rejected", "link", kind="link", meaning="unparsable bytes",
                        frames=n, per_s=round(n / dt, 1), types=[])
+        n = self._delta("link:foreign_frames", link.get("foreign_frames", 0))
+        if self._due("foreign", n, now, threshold):
+            self._warn("frames_rejected", "foreign", kind="foreign_address",
+                       meaning="frames from another address than the vehicle's", frames=n,
+                       per_s=round(n / dt, 1), types=[])
         for (system, why), total in signing.items():
             key = f"signing:{system}:{why}"
             n = self._delta(key, total)
