@@ -8,8 +8,9 @@ bytes with a recomputed CRC, truncation, extension, wrong length byte, unknown i
 splices, zeroed payloads) and ``--absurd`` frames of a used type with field values drawn
 from NaN, ±Inf, huge, denormal, negative and absurd RPM, fields_updated = 0, and timestamps
 repeated, stepped back and jumped forward. Any exception or non-finite state stops the run
-(exit 1). Prints the counts (frames, rejections by kind, ticks, valid ticks) as a table and
-one JSON line.
+(exit 1), as does a valid estimate beyond physical bounds (``valid_absurd``: |horizontal|
+> 40 m/s or |vertical| > 10 m/s). Prints the counts (frames, rejections by kind, ticks,
+valid ticks, valid_absurd) as a table and one JSON line.
 
     python tools/fuzz_inputs.py [--frames 2000000] [--seed 0]
 """
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     for k, v in s.items():
         print(f"{k:<18} {v}")
     print(json.dumps(s))
-    return 0
+    return 0 if s["valid_absurd"] == 0 else 1
 
 
 if __name__ == "__main__":

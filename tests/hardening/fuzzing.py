@@ -66,6 +66,8 @@ class Pipeline:
         self.msgs: Counter[str] = Counter()
         self.ticks = 0
         self.valid = 0
+        self.valid_absurd = 0
+        """Valid estimates beyond physical bounds (|horizontal| > 40, |vertical| > 10 m/s)."""
         self.d.identity.learn(SYSID)
         self.d.decoder.system_id = SYSID
         self.d.autopilot_type = 3
@@ -115,6 +117,8 @@ class Pipeline:
         if est is not None and est.valid:
             self.valid += 1
             assert all(math.isfinite(v) for v in (*est.wind_n, est.sigma_h, est.sigma_v)), est
+            if math.hypot(est.wind_n[0], est.wind_n[1]) > 40.0 or abs(est.wind_n[2]) > 10.0:
+                self.valid_absurd += 1
 
     def accounted(self) -> tuple[int, int]:
         """(messages the decoder saw, decoder accepted + rejected): they must be equal."""
@@ -333,5 +337,6 @@ def summary(pl: Pipeline) -> dict[str, Any]:
         "reboots": d.decoder.stats.reboots,
         "ticks": pl.ticks,
         "valid_ticks": pl.valid,
+        "valid_absurd": pl.valid_absurd,
         "invalid_reasons": dict(d.invalid_reasons),
     }

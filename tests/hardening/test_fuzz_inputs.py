@@ -70,6 +70,7 @@ def test_bulk_random_and_mutated_frames():
     assert s["bad_data"] > 10_000 and s["decoder_rejected"]["time_jump"] > 0
     assert set(info["mutations"]) >= {"flip", "payload_recrc", "length", "msgid", "garbage"}
     assert s["valid_ticks"] > 0.1 * s["ticks"]  # clean stretches still estimate
+    assert s["valid_absurd"] == 0  # nothing beyond physical bounds was called valid
     for m in sink.wind:  # a WIND_COV is either all NaN or all finite
         vals = (m.wind_x, m.wind_y, m.wind_z, m.var_horiz, m.var_vert)
         assert all(math.isfinite(v) for v in vals) or all(math.isnan(v) for v in vals[:3])

@@ -99,6 +99,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--time-scale", type=float, default=1.0,
                    help="live mode: simulated seconds per wall-clock second")
     p.add_argument("--duration", type=float, help="stop after this many simulated s")
+    p.add_argument("--start", type=float, default=0.0, metavar="S",
+                   help="fly the scenario's first S s unserved and unlogged, then start "
+                        "(live: the link opens at scenario time S)")
     p.add_argument("--truth-hz", type=float, default=50.0, help="truth.csv rate (Hz)")
     p.add_argument("--rate", type=_rate, action="append", metavar="NAME=HZ",
                    help="companion's SET_MESSAGE_INTERVAL request at start (repeatable; "
@@ -174,6 +177,15 @@ def run(args: argparse.Namespace) -> int:
     requests = dict(args.rate or [])
     common = dict(seed=args.seed, flavour=args.flavour, airframe=args.airframe,
                   faults=faults, truth_hz=args.truth_hz, duration_s=args.duration)
+    if args.start < 0:
+        print("windd sim: --start must be >= 0", file=sys.stderr)
+        return EX_USAGE
+    if args.start:
+        from windd.sim.offline import make_vehicle
+
+        vehicle = make_vehicle(args.scenario, args.airframe, args.seed)
+        vehicle.advance_to(vehicle.time_us + round(args.start * 1e6))
+        common["vehicle"] = vehicle
     try:
         if args.link:
             from windd.sim.live import run_live
