@@ -187,7 +187,7 @@ def read_tlog(
                 ts.append(out.time_us)
                 vs.append(out.values)
     looked_for = dict(LOOKED_FOR)
-    unknown_esc = decoder.stats.rejected_by_type.get(("UNKNOWN_291", "ignored"), 0)
+    unknown_esc = decoder.stats.unknown_ids.get(291, 0)
     if unknown_esc:
         looked_for["thrust"] += (
             f" ({unknown_esc} ESC_STATUS frames are present, but the dialect in use,"
