@@ -76,13 +76,21 @@ def test_a_timed_out_command_is_killed_with_its_children(tmp_path):
     with pytest.raises(subprocess.TimeoutExpired):
         subproc.run([sys.executable, "-c", code], timeout=2.0)
     assert time.monotonic() - t0 < 60
-    # the helper's process group is gone: no sleeping grandchild left
-    assert not [q for q in Path("/proc").iterdir() if q.name.isdigit()
-                and _cmdline(q).endswith("time.sleep(600)")]
+    # the helper's process group is gone: no sleeping (grand)child left, once the killed
+    # ones have finished dying
+    assert wait_for(lambda: not _sleepers(), 10), _sleepers()
 
 
-def _cmdline(d: Path) -> str:
-    try:
-        return (d / "cmdline").read_bytes().replace(b"\0", b" ").decode().strip()
-    except OSError:
-        return ""
+def _sleepers() -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
+            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode().strip()
+        except OSError:
+            continue
+        if state != "Z" and cmd.endswith("time.sleep(600)"):
+            out.append(int(d.name))
+    return out

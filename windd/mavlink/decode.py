@@ -38,20 +38,21 @@ because the ESC groups of one instant share a time). A step back of more than
 counts it, and all per-stream state starts afresh; a smaller step back or a repeat is
 rejected as ``time_not_monotonic``.
 
-Time jumps on a live link (found by fuzzing, tests/hardening): one CRC-valid frame with a
-wild timestamp must neither fake a reboot nor drag the daemon's clock years ahead. Two
-guards, off by default (log readers keep the plain rule above) and set by the daemon:
-``horizon_us`` — the latest autopilot time that is plausible now (the daemon's clock
-mapping plus :data:`TIME_AHEAD_US`); a message stamped later is a jump — and
-``confirm_jumps`` — a jump (ahead of the horizon, or back by more than
-:data:`REBOOT_BACKSTEP_US`) is taken as a new time base only when that many consecutive
-jump messages agree with each other (within :data:`REBOOT_BACKSTEP_US`); until then each
-is rejected as ``time_jump``. With the guards on, a message more than
-:data:`REBOOT_BACKSTEP_US` behind the link's latest time is such a jump too, whatever its
-own stream's last time: a wild burst that was confirmed as a new time base is undone by the
-next ``confirm_jumps`` messages of the true one (found by fuzzing: three agreeing ATTITUDEs
-1000 s ahead used to leave the attitude stream rejected, and the ESC stamps 1000 s ahead,
-for good).
+Time jumps on a live link: one CRC-valid frame with a wild timestamp must neither fake a
+reboot nor move the daemon's clock. Guards, off by default (log readers keep the plain rule
+above) and set by the daemon:
+
+* ``horizon_us`` — the latest autopilot time plausible now (the daemon's clock plus
+  :data:`TIME_AHEAD_US`): a message stamped later is rejected as ``time_jump``, and never
+  becomes a new time base (an autopilot's clock does not jump forward);
+* ``confirm_jumps`` with ``now_local_us`` — a step back of more than
+  :data:`REBOOT_BACKSTEP_US` (from its stream, or from the link's latest time) is a new
+  time base only when ``confirm_jumps`` agreeing messages of :data:`REBOOT_CONFIRM_STREAMS`
+  streams arrived over :data:`REBOOT_CONFIRM_US` with no message of the old time base in
+  between (a rebooted autopilot stops sending in the old one; an outlier or a spoofer among
+  the vehicle's frames does not stop them); until then each is rejected as ``time_jump``;
+* ``clock_sample`` — which accepted frames the daemon's clock may use: only those that
+  advance their stream no faster than local time (:data:`CLOCK_SLACK_US`).
 
 Plausibility: every value must lie within the physical bounds of :class:`InputLimits`
 (acceleration, speed, rotor speed, PWM range); the daemon and replay pass the vehicle's own
