@@ -78,7 +78,8 @@ MSG_ID = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SERVO_OUTPUT_RAW": 36,
           "ESC_TELEMETRY_5_TO_8": 11031, "ESC_TELEMETRY_9_TO_12": 11032}
 NAN3 = (math.nan, math.nan, math.nan)
 TIME_JUMP_CONFIRM = 3
-"""Consecutive agreeing messages that make a timestamp jump a new time base (reboot)."""
+"""Agreeing messages (at least; of two streams, over decode.REBOOT_CONFIRM_US, none of the
+old time base between them) that make a step back a new time base (a reboot)."""
 UINT64_MAX = (1 << 64) - 1
 LINK_ALIVE_US = 2_000_000
 """Stream requests are sent only while the autopilot link delivered something this
