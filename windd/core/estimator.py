@@ -15,8 +15,11 @@ has run for ``warmup_s`` since its last reset and the wind is physically plausib
 ``wind_h_max_m_s`` horizontally and ``wind_v_max_m_s`` vertically; beyond that it is flagged
 IMPLAUSIBLE and not valid, whatever the map extrapolated). The estimator resets on a
 REBOOT-flagged sample, on time going backwards, and on a gap of more than ``max_gap_s``
-between usable samples. An unusable sample leaves every state untouched; nothing
-non-finite enters it.
+between usable samples; after a reset the observers and the dynamic filter start warm (the
+running mean of their inputs until it would weigh them less than the filter does:
+:class:`~windd.core.observer.ForceObserver`), so the first valid estimate does not carry
+one noisy sample that the filters forget only with their time constants. An unusable
+sample leaves every state untouched; nothing non-finite enters it.
 """
 
 from __future__ import annotations
@@ -168,8 +171,10 @@ class WindEstimator:
     def __init__(self, params: EstimatorParams, model: WindModel | None = None):
         self.params = params
         self._alpha_obs = observer_alpha(params.mass_kg, params.gains_kg_s, params.dt_s)
-        self._obs = ForceObserver(params.mass_kg, params.gains_kg_s, params.dt_s)
-        self._vobs = ForceObserver(params.mass_kg, params.gains_kg_s, params.dt_s)
+        self._obs = ForceObserver(params.mass_kg, params.gains_kg_s, params.dt_s,
+                                  warm_start=True)
+        self._vobs = ForceObserver(params.mass_kg, params.gains_kg_s, params.dt_s,
+                                   warm_start=True)
         if params.horizontal_input not in ("full", "thrust-free"):
             raise ValueError(f"horizontal_input must be full or thrust-free, "
                              f"got {params.horizontal_input!r}")
@@ -197,6 +202,7 @@ class WindEstimator:
         self._obs.reset()
         self._vobs.reset()
         self._y: tuple[float, float, float] | None = None
+        self._ny = 0
         self._last_us: int | None = None
         self._start_us = 0
         self._pending_reset = False
@@ -232,6 +238,7 @@ class WindEstimator:
             self._obs.reset()
             self._vobs.reset()
             self._y = None
+            self._ny = 0
             self._start_us = s.time_us
             self._pending_reset = False
             flags |= _RESET
@@ -254,10 +261,14 @@ class WindEstimator:
         speed = math.hypot(an, ae)
         x = (an + vf[0], ae + vf[1], az + vf[2]) if p.lag_matching else (an, ae, az)
         y = self._y
+        self._ny += 1
         if y is None:
             y = x
         else:
             a = p.schedule.alpha1(speed, p.dt_s)
+            w = 1.0 / self._ny  # warm start, as the observers (ForceObserver)
+            if w > a:
+                a = w
             y = (y[0] + a * (x[0] - y[0]), y[1] + a * (x[1] - y[1]), y[2] + a * (x[2] - y[2]))
         self._y = y
         if p.lag_matching:
@@ -330,8 +341,8 @@ class WindEstimator:
         v_f = np.empty((len(idx), 3))
         vel = np.asarray(b.vel_n, float)[idx]
         for s0, s1 in itertools.pairwise(bounds):
-            f_hat[s0:s1] = first_order_batch(f_meas[s0:s1], self._alpha_obs)
-            v_f[s0:s1] = first_order_batch(vel[s0:s1], self._alpha_obs)
+            f_hat[s0:s1] = first_order_batch(f_meas[s0:s1], self._alpha_obs, warm_start=True)
+            v_f[s0:s1] = first_order_batch(vel[s0:s1], self._alpha_obs, warm_start=True)
         yaw = frames.yaw_of_dcm_batch(dcm)
         force_c = np.empty_like(f_hat)
         force_c[:, :2] = frames.ned_to_heading_batch(f_hat[:, :2], yaw)
@@ -356,7 +367,8 @@ class WindEstimator:
             alpha = p.schedule.alpha(speed, p.dt_s)
             y = np.empty_like(x)
             for s0, s1 in itertools.pairwise(bounds):
-                y[s0:s1] = scheduled_filter_batch(x[s0:s1], alpha[s0:s1])
+                warm = 1.0 / np.arange(1, s1 - s0 + 1)  # the warm start of step()
+                y[s0:s1] = scheduled_filter_batch(x[s0:s1], np.maximum(alpha[s0:s1], warm))
             if p.lag_matching:
                 w, a_rel = y, y - v_f
             else:

@@ -22,6 +22,8 @@ first measurement so that no artificial transient appears.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from windd.core.frames import Mat3, Vec3
@@ -86,25 +88,39 @@ def observer_alpha(mass_kg: float, gains_kg_s: tuple[float, float, float], dt_s:
 
 
 class ForceObserver:
-    """Streaming DOB: one :meth:`step` per tick. State ``f_hat`` (NED, N) or None after reset."""
+    """Streaming DOB: one :meth:`step` per tick. State ``f_hat`` (NED, N) or None after reset.
 
-    __slots__ = ("alpha", "f_hat")
+    ``warm_start``: after a reset the gain of step k (k = 0, 1, …) is max(α, 1/(k+1)) — the
+    running mean of the measurements until it would weigh them less than the observer does
+    (about m/k seconds), then the observer. The first estimate is then not one noisy
+    measurement that the observer forgets only with its time constant (a bias-corrected
+    exponential filter); from about m/k seconds on the two are the same filter."""
 
-    def __init__(self, mass_kg: float, gains_kg_s: tuple[float, float, float], dt_s: float):
+    __slots__ = ("alpha", "f_hat", "n", "warm_start")
+
+    def __init__(self, mass_kg: float, gains_kg_s: tuple[float, float, float], dt_s: float,
+                 warm_start: bool = False):
         self.alpha = observer_alpha(mass_kg, gains_kg_s, dt_s)
         self.f_hat: Vec3 | None = None
+        self.n = 0
+        self.warm_start = warm_start
 
     def reset(self) -> None:
         """Forget the state; the next step starts from its measurement."""
         self.f_hat = None
+        self.n = 0
 
     def step(self, f_meas: Vec3) -> Vec3:
         """Absorb one measurement (NED, N); returns the new estimate f̂(k+1)."""
         f = self.f_hat
+        self.n += 1
         if f is None:
             self.f_hat = (float(f_meas[0]), float(f_meas[1]), float(f_meas[2]))
             return self.f_hat
         ax, ay, az = self.alpha
+        if self.warm_start:
+            w = 1.0 / self.n
+            ax, ay, az = (w if w > ax else ax), (w if w > ay else ay), (w if w > az else az)
         self.f_hat = (
             f[0] + ax * (f_meas[0] - f[0]),
             f[1] + ay * (f_meas[1] - f[1]),
@@ -113,8 +129,10 @@ class ForceObserver:
         return self.f_hat
 
 
-def first_order_batch(x: np.ndarray, alpha: tuple[float, ...]) -> np.ndarray:
-    """y(k) = y(k−1) + α (x(k) − y(k−1)), y(0) = x(0), per column of ``x`` (N, C)."""
+def first_order_batch(x: np.ndarray, alpha: tuple[float, ...], warm_start: bool = False
+                      ) -> np.ndarray:
+    """y(k) = y(k−1) + α (x(k) − y(k−1)), y(0) = x(0), per column of ``x`` (N, C);
+    ``warm_start``: with gain max(α, 1/(k+1)) at step k (see :class:`ForceObserver`)."""
     # Imported here, not at the top: scipy.signal (with scipy.stats) costs the daemon, which
     # never runs batches, ~26 MB of RSS and ~0.5 s of start-up (RELIABILITY.md).
     from scipy.signal import lfilter
@@ -124,8 +142,15 @@ def first_order_batch(x: np.ndarray, alpha: tuple[float, ...]) -> np.ndarray:
     if len(x) == 0:
         return out
     for j, a in enumerate(alpha):
-        zi = np.array([(1.0 - a) * x[0, j]])
-        out[:, j], _ = lfilter([a], [1.0, -(1.0 - a)], x[:, j], zi=zi)
+        k0 = 1
+        if warm_start:  # steps with 1/(k+1) > α: the running mean
+            k0 = min(len(x), max(1, math.ceil(1.0 / a - 1.0)))
+            out[:k0, j] = np.cumsum(x[:k0, j]) / np.arange(1, k0 + 1)
+        else:
+            out[0, j] = x[0, j]
+        if k0 < len(x):
+            zi = np.array([(1.0 - a) * out[k0 - 1, j]])
+            out[k0:, j], _ = lfilter([a], [1.0, -(1.0 - a)], x[k0:, j], zi=zi)
     return out
 
 
