@@ -61,6 +61,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from accuracy_metrics import horizontal_metrics, interp_rows, steady_levels, vertical_rmse
+from bench_common import Children, die_with_parent
 
 from windd.baselines import (
     BaselineEstimator,
@@ -187,10 +188,13 @@ PAPER = {
 
 
 # -- running the CLI -----------------------------------------------------------------------
+CHILDREN = Children()
+"""Every ``windd`` subprocess: killed with the benchmark (SIGTERM/SIGINT), never orphaned."""
+
+
 def _windd(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "windd", *args], capture_output=True,
-                          text=True, env=env, check=False)
+    return CHILDREN.run([sys.executable, "-m", "windd", *args], env=env)
 
 
 def _have(command: str) -> bool:
@@ -694,6 +698,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fig8", action="store_true",
                     help="skip the figure-eight protocol (its keys: tools/bench_fig8.py)")
     args = ap.parse_args(argv)
+    CHILDREN.install()
     if args.only == "fig8":
         import bench_fig8
 
@@ -733,7 +738,7 @@ def main(argv: list[str] | None = None) -> int:
                                          sim_dir(*t), dur[t[1]]), tasks))
 
     # 2. calibrate per seed, 3. evaluate per (seed, scenario)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+    with ProcessPoolExecutor(max_workers=args.jobs, initializer=die_with_parent) as pool:
         cal_f = {seed: pool.submit(calibrate, VEHICLE, [sim_dir(seed, sc) for sc in cal],
                                    work / f"seed{seed}" / "model.npz", sel) for seed in seeds}
         pat_f = {(seed, row): pool.submit(calibrate_pattern, VEHICLE,

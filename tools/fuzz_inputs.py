@@ -8,8 +8,9 @@ bytes with a recomputed CRC, truncation, extension, wrong length byte, unknown i
 splices, zeroed payloads) and ``--absurd`` frames of a used type with field values drawn
 from NaN, ±Inf, huge, denormal, negative and absurd RPM, fields_updated = 0, and timestamps
 repeated, stepped back and jumped forward. Any exception or non-finite state stops the run
-(exit 1). Prints the counts (frames, rejections by kind, ticks, valid ticks) as a table and
-one JSON line.
+(exit 1), as does a valid estimate beyond physical bounds (``valid_absurd``: |horizontal|
+> 40 m/s or |vertical| > 10 m/s). Prints the counts (frames, rejections by kind, ticks,
+valid ticks, valid_absurd) as a table and one JSON line.
 
     python tools/fuzz_inputs.py [--frames 2000000] [--seed 0]
 """
@@ -73,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
                                       rng.normal(0, 1e3, 6), strict=True)]
                 ints = [INT_POOL[int(i)] for i in rng.integers(0, len(INT_POOL), 5)]
                 dt = TIME_STEPS_US[int(rng.integers(len(TIME_STEPS_US)))]
-                pl.feed([absurd_message(kind, hover.t_us + dt, fl, ints)])
+                pl.feed([absurd_message(kind, hover.t_us + dt, fl, ints)], dt_us=0)
                 pl.feed(hover.frames(int(rng.integers(0, 3))))
                 absurd += 1
     except Exception as exc:  # the finding: report and fail
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     for k, v in s.items():
         print(f"{k:<18} {v}")
     print(json.dumps(s))
-    return 0
+    return 0 if s["valid_absurd"] == 0 else 1
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from windd.core.estimator import EstimatorParams
 from windd.core.observer import G0
 from windd.core.offset import OffsetParams
 from windd.core.thrust import DirectThrust, PwmThrust, RpmThrust, ThrustModel
+from windd.mavlink.decode import InputLimits
 from windd.schema import ConfigError, load
 
 T = TypeVar("T")
@@ -174,6 +175,32 @@ class OffsetLearningConfig:
 
 
 @dataclass(frozen=True)
+class LimitsConfig:
+    """Physical bounds: telemetry beyond them is refused as corrupt or spoofed, and a wind
+    estimate beyond them is never valid.
+
+    Inputs: ``accel_max_m_s2`` (|specific force|, m/s²: a multirotor's is thrust / mass plus
+    aerodynamic force / mass, 1 g in hover and at most its thrust-to-weight ratio — 2 to 4 g
+    for camera and survey airframes; raise it for a racer), ``accel_xy_max_m_s2`` (|body x|,
+    |body y| and downward body-z specific force, m/s²: thrust pulls along −z, so these carry
+    only drag and vibration), ``speed_max_m_s`` (|ground velocity|, m/s), ``rpm_margin``
+    (rotor speed up to ``thrust.rpm.rpm_max`` × this is accepted), ``pwm_margin`` (PWM up to
+    this share of the curve's range beyond ``pwm_min_us`` .. ``pwm_max_us``; 0 = output off is
+    accepted too).
+    Output: ``wind_h_max_m_s`` / ``wind_v_max_m_s`` (m/s), the largest horizontal speed and
+    |vertical| wind a valid estimate may have.
+    """
+
+    accel_max_m_s2: float = field(default=50.0, metadata={"gt": 0, "max": 1000})
+    accel_xy_max_m_s2: float = field(default=25.0, metadata={"gt": 0, "max": 1000})
+    speed_max_m_s: float = field(default=30.0, metadata={"gt": 0, "max": 300})
+    rpm_margin: float = field(default=1.25, metadata={"min": 1, "max": 10})
+    pwm_margin: float = field(default=0.25, metadata={"min": 0, "max": 2})
+    wind_h_max_m_s: float = field(default=40.0, metadata={"gt": 0, "max": 200})
+    wind_v_max_m_s: float = field(default=10.0, metadata={"gt": 0, "max": 100})
+
+
+@dataclass(frozen=True)
 class VehicleConfig:
     """What windd knows of an airframe (what a user would know of a real drone)."""
 
@@ -185,6 +212,7 @@ class VehicleConfig:
     filter: FilterConfig = field(default_factory=FilterConfig)
     uncertainty: UncertaintyConfig = field(default_factory=UncertaintyConfig)
     offset_learning: OffsetLearningConfig = field(default_factory=OffsetLearningConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
     model: str | None = field(default=None, metadata={"doc": "a path to a model file"})
     source: str = field(default="", metadata={"internal": True})
     """The file it was loaded from (set by the loader, not a YAML key)."""
@@ -239,7 +267,45 @@ class VehicleConfig:
             offset=self.offset_learning.params(
                 self.force_bias_sd_n, (self.wander_sd_n,) * 2,
                 self.uncertainty.level_wander_tau_s),
+            wind_h_max_m_s=self.limits.wind_h_max_m_s,
+            wind_v_max_m_s=self.limits.wind_v_max_m_s,
         )
+
+    def input_limits(self) -> InputLimits:
+        """The decoder's plausibility bounds for this airframe (see :class:`LimitsConfig`):
+        rotor speed against the thrust curve's ``rpm_max``, PWM against its curve's range."""
+        lim, t = self.limits, self.thrust
+        base = InputLimits()
+        rpm_max = t.rpm.rpm_scale * lim.rpm_margin if t.rpm is not None else base.rpm_max
+        if t.pwm is not None:
+            span = (t.pwm.pwm_max_us - t.pwm.pwm_min_us) * lim.pwm_margin
+            pwm_lo, pwm_hi = t.pwm.pwm_min_us - span, t.pwm.pwm_max_us + span
+        else:
+            pwm_lo, pwm_hi = base.pwm_min_us, base.pwm_max_us
+        return InputLimits(accel_max_m_s2=lim.accel_max_m_s2,
+                           accel_xy_max_m_s2=lim.accel_xy_max_m_s2,
+                           speed_max_m_s=lim.speed_max_m_s, rpm_max=rpm_max,
+                           pwm_min_us=pwm_lo, pwm_max_us=pwm_hi)
+
+    def fingerprint(self) -> dict[str, object]:
+        """What a calibration depends on, keyed by the vehicle file's key paths: mass, rotor
+        count, thrust source and the curve of that source, observer gains (kg/s, per axis),
+        tick rate and horizontal input. Stored in models (:mod:`windd.model_file`), which
+        refuse a vehicle file whose values differ."""
+        t = self.thrust
+        fp: dict[str, object] = {
+            "mass_kg": self.mass_kg, "rotors": self.rotors, "thrust.source": t.source,
+            "observer.gain_kg_s": list(self.gains_kg_s), "filter.rate_hz": self.filter.rate_hz,
+            "observer.horizontal_input": self.observer.horizontal_input,
+        }
+        if t.source == "rpm" and t.rpm is not None:
+            fp["thrust.rpm.coefficients_n"] = list(t.rpm.coefficients_n)
+            fp["thrust.rpm.rpm_max"] = t.rpm.rpm_scale
+        elif t.source == "pwm" and t.pwm is not None:
+            fp["thrust.pwm.coefficients_n"] = list(t.pwm.coefficients_n)
+            fp["thrust.pwm.pwm_min_us"] = t.pwm.pwm_min_us
+            fp["thrust.pwm.pwm_max_us"] = t.pwm.pwm_max_us
+        return fp
 
     def model_path(self) -> Path | None:
         """The model file, resolved against the vehicle file's folder."""
@@ -257,8 +323,26 @@ class VehicleConfig:
                                   f"0 < gain <= mass × rate = {limit:g} kg/s (a stable step)", k)
 
 
+def _refuse_duplicate_keys(node: yaml.Node | None, path: str) -> None:
+    """A key given twice in one mapping is refused (PyYAML would keep the last silently)."""
+    if isinstance(node, yaml.MappingNode):
+        seen: dict[object, int] = {}
+        for k, v in node.value:
+            key = k.value if isinstance(k, yaml.ScalarNode) else str(k)
+            sub = f"{path}.{key}" if path else str(key)
+            if key in seen:
+                raise ConfigError(sub, f"a key given once (also at line {seen[key]}, here at "
+                                       f"line {k.start_mark.line + 1})")
+            seen[key] = k.start_mark.line + 1
+            _refuse_duplicate_keys(v, sub)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, v in enumerate(node.value):
+            _refuse_duplicate_keys(v, f"{path}[{i}]")
+
+
 def read_yaml(path: str | Path) -> object:
-    """Parse a YAML file; unreadable files and syntax errors become :class:`ConfigError`."""
+    """Parse a YAML file; unreadable files, syntax errors and keys given twice in one mapping
+    become :class:`ConfigError` (naming the key's path)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -267,7 +351,11 @@ def read_yaml(path: str | Path) -> object:
     except UnicodeDecodeError:
         raise ConfigError(str(p), "a UTF-8 text file") from None
     try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        _refuse_duplicate_keys(node, "")
         return yaml.safe_load(text)
+    except ConfigError as exc:
+        raise exc.with_source(str(p)) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

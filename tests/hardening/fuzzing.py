@@ -66,12 +66,16 @@ class Pipeline:
         self.msgs: Counter[str] = Counter()
         self.ticks = 0
         self.valid = 0
+        self.valid_absurd = 0
+        """Valid estimates beyond physical bounds (|horizontal| > 40, |vertical| > 10 m/s)."""
         self.d.identity.learn(SYSID)
         self.d.decoder.system_id = SYSID
         self.d.autopilot_type = 3
 
-    def feed(self, frames: list[bytes], dt_us: int = 2_500) -> None:
-        """Each frame arrives ``dt_us`` after the previous; ticks run as the clock passes them."""
+    def feed(self, frames: list[bytes], dt_us: int = 4_000) -> None:
+        """Each frame arrives ``dt_us`` after the previous; ticks run as the clock passes them.
+        The default matches :class:`Hover`'s 5 frames per 20 ms of autopilot time, so the
+        simulated local clock runs at the autopilot's rate (as two crystals do, to ppm)."""
         p, d = self.parser, self.d
         for fr in frames:
             self.frames_in += 1
@@ -114,6 +118,8 @@ class Pipeline:
         if est is not None and est.valid:
             self.valid += 1
             assert all(math.isfinite(v) for v in (*est.wind_n, est.sigma_h, est.sigma_v)), est
+            if math.hypot(est.wind_n[0], est.wind_n[1]) > 40.0 or abs(est.wind_n[2]) > 10.0:
+                self.valid_absurd += 1
 
     def accounted(self) -> tuple[int, int]:
         """(messages the decoder saw, decoder accepted + rejected): they must be equal."""
@@ -149,7 +155,7 @@ class Hover:
                 t // 1000, *r.normal(0, 0.02, 2), 0.3, 0, 0, 0).pack(mav))
             out.append(m.MAVLink_local_position_ned_message(
                 t // 1000, 0, 0, -10, *r.normal(0, 0.05, 3)).pack(mav))
-            rpm = [int(5400 + x) for x in r.normal(0, 30, 4)]
+            rpm = [int(2400 + x) for x in r.normal(0, 30, 4)]  # sim-m300 hover
             out.append(m.MAVLink_esc_telemetry_1_to_4_message(
                 [40] * 4, [2400] * 4, [1000] * 4, [0] * 4, rpm, [0] * 4).pack(mav))
             self.t_us += TICK_US
@@ -332,5 +338,6 @@ def summary(pl: Pipeline) -> dict[str, Any]:
         "reboots": d.decoder.stats.reboots,
         "ticks": pl.ticks,
         "valid_ticks": pl.valid,
+        "valid_absurd": pl.valid_absurd,
         "invalid_reasons": dict(d.invalid_reasons),
     }

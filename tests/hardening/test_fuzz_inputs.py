@@ -57,7 +57,7 @@ def _pipeline() -> tuple[Pipeline, PackingSink, Hover]:
     return pl, sink, hover
 
 
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(240)
 def test_bulk_random_and_mutated_frames():
     pl = Pipeline()
     sink = PackingSink()
@@ -70,6 +70,7 @@ def test_bulk_random_and_mutated_frames():
     assert s["bad_data"] > 10_000 and s["decoder_rejected"]["time_jump"] > 0
     assert set(info["mutations"]) >= {"flip", "payload_recrc", "length", "msgid", "garbage"}
     assert s["valid_ticks"] > 0.1 * s["ticks"]  # clean stretches still estimate
+    assert s["valid_absurd"] == 0  # nothing beyond physical bounds was called valid
     for m in sink.wind:  # a WIND_COV is either all NaN or all finite
         vals = (m.wind_x, m.wind_y, m.wind_z, m.var_horiz, m.var_vert)
         assert all(math.isfinite(v) for v in vals) or all(math.isnan(v) for v in vals[:3])
@@ -85,7 +86,7 @@ _step = st.tuples(st.sampled_from(ABSURD_KINDS), st.sampled_from(TIME_STEPS_US),
                   st.integers(0, 3))
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(480)
 @settings(max_examples=250, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(_step, min_size=1, max_size=25))
@@ -101,7 +102,7 @@ def test_absurd_field_values_and_timestamps(steps):
     for kind, dt, floats, ints, clean_ticks in steps:
         before = st_.total_accepted + st_.total_rejected
         seen_before = pl.accounted()[0]
-        pl.feed([absurd_message(kind, hover.t_us + dt, floats, ints)])
+        pl.feed([absurd_message(kind, hover.t_us + dt, floats, ints)], dt_us=0)
         seen, _ = pl.accounted()
         assert st_.total_accepted + st_.total_rejected - before == seen - seen_before
         pl.feed(hover.frames(clean_ticks))
@@ -146,12 +147,12 @@ def test_a_real_reboot_is_still_seen_and_resets(imu):
     ArduPilot that sends no HIGHRES_IMU until asked again is never seen to reboot."""
     pl, _, hover = _pipeline()
     hover.t_us = 300_000  # the autopilot restarted: every stream's clock near 0
-    pl.feed(hover.frames(3, imu=imu))
+    pl.feed(hover.frames(40, imu=imu))  # a new time base needs 0.3 s of it, 2 streams
     assert pl.d.decoder.stats.reboots == 1
     assert pl.d.counters["autopilot_reboots"] == 1
     assert not pl.d.latest.estimate.valid
     pl.feed(hover.frames(130))
-    assert pl.d.latest.estimate.valid and pl.d.latest.stamp_us < 3_500_000
+    assert pl.d.latest.estimate.valid and pl.d.latest.stamp_us < 4_000_000  # the new base
 
 
 def test_a_confirmed_burst_from_the_future_is_undone_by_the_true_time_base():

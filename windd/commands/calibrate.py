@@ -11,9 +11,10 @@ and speeds (the plan of ``windd plan-calibration``); a pattern that cannot separ
 from the airspeed (one heading only, no opposite legs, one yaw) is refused (exit 65) with
 what to add. Points: every usable tick of a dynamic flight (decimated), or one per steady
 hold where a log is a sequence of holds (``--points auto``, the default); the output says
-what each log gave and why anything was dropped. Exit codes: 0 ok, 2 usage, 65 bad data
-(truth columns, coverage, too few points, damaged log), 66 missing file, 78 bad vehicle
-file.
+what each log gave and why anything was dropped. A damaged log (truncated, corrupt records,
+unparsable rows) is used for what could be read, with a warning saying what was skipped.
+Exit codes: 0 ok, 2 usage, 65 bad data (truth columns, coverage, too few points, a log with
+a stream missing), 66 missing file, 78 bad vehicle file.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 
 from windd.evaluation.errors import EX_DATAERR, EX_NOINPUT, InputDataError
 
@@ -109,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
     from windd.calib.segments import SegmentParams
     from windd.config import load_vehicle
     from windd.logs import LogReadError
+    from windd.logs.errors import LogDamageWarning
     from windd.model_file import save_model
 
     vehicle = load_vehicle(args.vehicle)
@@ -132,8 +135,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"windd calibrate: {msg}", file=sys.stderr, flush=True)
 
     try:
-        result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts,
-                           progress)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LogDamageWarning)
+            result = calibrate(vehicle, list(zip(args.log, args.truth, strict=True)), opts,
+                               progress)
+        for w in caught:
+            if issubclass(w.category, LogDamageWarning):
+                print(f"windd calibrate: warning: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     except FileNotFoundError as exc:
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_NOINPUT
@@ -145,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
             raise
         print(f"windd calibrate: {exc}", file=sys.stderr)
         return EX_USAGE
-    path = save_model(result.model, args.out)
+    path = save_model(result.model, args.out, fingerprint=vehicle.fingerprint())
     m = result.model
     for lp in result.log_points:
         print(f"log: {lp.log_path}: {lp.describe()}")

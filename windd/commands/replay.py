@@ -16,7 +16,11 @@ hover as ``windd trim start``/``finish`` would on the running daemon: the trim i
 bounded and applied from the end of the mark on (with ``--config``, by the config's
 ``bias_trim`` limits); DIR/trims.json says what was applied or why not. The trim applies to
 windd's estimate (estimates.csv), not to the ``--variant`` estimators.
-Exit codes: 0 ok, 2 usage, 65 bad data, 66 missing file, 78 configuration.
+A damaged log (truncated, corrupt records, unparsable rows) is replayed for what could be
+read, with a warning saying what was skipped (metrics.json ``skipped``, ``warnings``); more
+than 20 % invalid ticks is a warning naming why (metrics.json ``invalid``, ``warnings``).
+Exit codes: 0 ok (warnings on stderr), 2 usage, 65 bad data (a stream missing, truth not
+covering the log), 66 missing file, 78 configuration.
 """
 
 from __future__ import annotations
@@ -60,11 +64,12 @@ def resolve_inputs(args: argparse.Namespace) -> tuple[str, str | None]:
     """(vehicle path, model path or None) from --vehicle/--model, else the daemon config."""
     vehicle, model = args.vehicle, args.model
     if args.config and (vehicle is None or model is None):
-        from windd.evaluation.daemon_config import vehicle_and_model
+        # The daemon's own loader: a config the daemon would refuse is refused here too.
+        from windd.service.config import load_daemon_config
 
-        cv, cm = vehicle_and_model(args.config)
-        vehicle = vehicle or cv
-        model = model or cm
+        cfg = load_daemon_config(args.config)
+        vehicle = vehicle or str(cfg.resolve(cfg.vehicle))
+        model = model or (str(cfg.resolve(cfg.model)) if cfg.model else None)
     if vehicle is None:
         from windd.schema import ConfigError
 
@@ -95,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
     vehicle = load_vehicle(vpath)
     if mpath is None and vehicle.model_path() is not None:
         mpath = str(vehicle.model_path())
-    model = load_model(mpath, vehicle=vehicle.name) if mpath else None
+    model = load_model(mpath, vehicle=vehicle.name, fingerprint=vehicle.fingerprint(),
+                       warn=lambda t: print(f"windd replay: warning: {t}", file=sys.stderr)
+                       ) if mpath else None
     if model is None:
         print("windd replay: no model (give --model or a vehicle file with 'model'); "
               "estimates will be invalid, only observer forces are computed", file=sys.stderr)
@@ -118,9 +125,9 @@ def run(args: argparse.Namespace) -> int:
         return EX_USAGE
     trim_params = None
     if marks and args.config:
-        from windd.service.config import load_config
+        from windd.service.config import load_daemon_config
 
-        trim_params = load_config(args.config).bias_trim.params()
+        trim_params = load_daemon_config(args.config).bias_trim.params()
     prog = Progress(enabled=True if args.progress else None, label="replay ")
     try:
         truth = load_truth(args.truth) if args.truth else None

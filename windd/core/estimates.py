@@ -37,6 +37,9 @@ class EstimateFlag(IntFlag):
     """This tick started the estimator afresh."""
     TILT_LIMIT = 32
     """Tilt beyond the body-frame triangle's limit (body_frame.MAX_TILT_DEG): not estimated."""
+    IMPLAUSIBLE = 64
+    """The wind is beyond physical bounds (EstimatorParams.wind_h_max_m_s / wind_v_max_m_s)
+    or not finite: never valid."""
 
 
 EXTRAPOLATION_SIGMA_FACTOR = 2.0
@@ -44,7 +47,9 @@ EXTRAPOLATION_SIGMA_FACTOR = 2.0
 vertical model's held edge value are guesses beyond the data."""
 
 INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
-                | EstimateFlag.TILT_LIMIT)
+                | EstimateFlag.TILT_LIMIT | EstimateFlag.IMPLAUSIBLE)
+FORMS_OR_MODEL = (None, "vector", "scalar", "hybrid")
+"""Accepted values of EstimatorParams.form (None: the model's own)."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,21 @@ class EstimatorParams:
     offset: OffsetParams | None = None
     """The in-flight force-offset filter (:mod:`windd.core.offset`); None = its defaults:
     not learning, the offset's prior SD in σ."""
+    wind_h_max_m_s: float = 40.0
+    """Largest plausible horizontal wind speed, m/s (a multirotor does not fly in more); a
+    larger estimate is flagged IMPLAUSIBLE, never valid."""
+    wind_v_max_m_s: float = 10.0
+    """Largest plausible |vertical wind|, m/s (strong thermals and downbursts reach a few m/s
+    near the ground); a larger estimate is flagged IMPLAUSIBLE, never valid."""
+
+    def __post_init__(self) -> None:
+        if self.form not in FORMS_OR_MODEL:
+            raise ValueError(f"form: expected one of "
+                             f"{', '.join(map(str, FORMS_OR_MODEL[1:]))} (or None for the "
+                             f"model's own), got {self.form!r}")
+        if not (self.wind_h_max_m_s > 0 and self.wind_v_max_m_s > 0):
+            raise ValueError("wind_h_max_m_s and wind_v_max_m_s must be > 0, got "
+                             f"{self.wind_h_max_m_s!r}, {self.wind_v_max_m_s!r}")
 
 
 @dataclass(frozen=True, slots=True)

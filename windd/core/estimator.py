@@ -20,10 +20,16 @@ Force offset (:mod:`windd.core.offset_tracker`): the force is corrected by the b
 offset that a trim measured or that the in-flight offset filter learns
 (``EstimatorParams.offset``); the offset's uncertainty enters σ through the map's slope.
 
-Validity: a tick is valid when its inputs are usable, a model is loaded and the estimator
-has run for ``warmup_s`` since its last reset. The estimator resets on a REBOOT-flagged
-sample, on time going backwards, and on a gap of more than ``max_gap_s`` between usable
-samples. An unusable sample leaves every state untouched; nothing non-finite enters it.
+Validity: a tick is valid when its inputs are usable, a model is loaded, the estimator
+has run for ``warmup_s`` since its last reset and the wind is physically plausible (within
+``wind_h_max_m_s`` horizontally and ``wind_v_max_m_s`` vertically; beyond that it is flagged
+IMPLAUSIBLE and not valid, whatever the map extrapolated). The estimator resets on a
+REBOOT-flagged sample, on time going backwards, and on a gap of more than ``max_gap_s``
+between usable samples; after a reset the observers and the dynamic filter start warm (the
+running mean of their inputs until it would weigh them less than the filter does:
+:class:`~windd.core.observer.ChannelFilter`), so the first valid estimate does not carry
+one noisy sample that the filters forget only with their time constants. An unusable
+sample leaves every state untouched; nothing non-finite enters it.
 """
 
 from __future__ import annotations
@@ -66,9 +72,9 @@ __all__ = ["Estimate", "EstimateBatch", "EstimateFlag", "EstimatorParams",
 NAN3 = (math.nan, math.nan, math.nan)
 _REBOOT = int(SampleFlag.REBOOT)
 _BAD = int(INVALIDATING)
-_RESET, _WARM, _NOMODEL, _EXTRAP, _TILT = (int(f) for f in (
+_RESET, _WARM, _NOMODEL, _EXTRAP, _TILT, _IMPLAUSIBLE = (int(f) for f in (
     EstimateFlag.RESET, EstimateFlag.WARMING_UP, EstimateFlag.NO_MODEL,
-    EstimateFlag.EXTRAPOLATED, EstimateFlag.TILT_LIMIT))
+    EstimateFlag.EXTRAPOLATED, EstimateFlag.TILT_LIMIT, EstimateFlag.IMPLAUSIBLE))
 
 
 class WindEstimator:
@@ -85,10 +91,10 @@ class WindEstimator:
             raise ValueError(f"frame must be one of {FRAMES}, got {params.frame!r}")
         self._thrust_free = params.horizontal_input == "thrust-free"
         a = self._alpha_obs
-        self._obs = ChannelFilter(a)           # heading frame: NED force
-        self._vobs = ChannelFilter(a)          # heading frame: NED velocity
-        self._lobs = ChannelFilter(a[2:])      # heading frame: load factor
-        self._chf = ChannelFilter(self._alpha_ch)  # body frame: every channel
+        self._obs = ChannelFilter(a, warm_start=True)       # heading frame: NED force
+        self._vobs = ChannelFilter(a, warm_start=True)      # heading frame: NED velocity
+        self._lobs = ChannelFilter(a[2:], warm_start=True)  # heading frame: load factor
+        self._chf = ChannelFilter(self._alpha_ch, warm_start=True)  # body frame: all
         self._off = OffsetTracker(params.offset or OffsetParams(), params.dt_s)
         self.frame = params.frame or "heading"
         self.set_model(model)
@@ -127,6 +133,7 @@ class WindEstimator:
             f.reset()
         self._off.reset(reboot=True)
         self._y: tuple[float, float, float] | None = None
+        self._ny = 0
         self._last_us: int | None = None
         self._start_us = 0
         self._k = 0
@@ -218,6 +225,7 @@ class WindEstimator:
                 f.reset()
             self._off.reset(reboot=self._reboot)
             self._y = None
+            self._ny = 0
             self._start_us = s.time_us
             self._k = 0
             self._pending_reset = self._reboot = False
@@ -269,10 +277,14 @@ class WindEstimator:
             an, ae = frames.heading_to_ned(ax_c, ay_c, yaw)
             x = (an + vf[0], ae + vf[1], az + vf[2]) if p.lag_matching else (an, ae, az)
         y = self._y
+        self._ny += 1
         if y is None:
             y = x
         else:
             a = p.schedule.alpha1(speed, p.dt_s)
+            w = 1.0 / self._ny  # warm start, as the observers (ChannelFilter)
+            if w > a:
+                a = w
             y = (y[0] + a * (x[0] - y[0]), y[1] + a * (x[1] - y[1]), y[2] + a * (x[2] - y[2]))
         self._y = y
         if p.lag_matching:
@@ -284,6 +296,10 @@ class WindEstimator:
             air = y
         if model.outside1(*off.corrected(*force_c), load):
             flags |= _EXTRAP
+        # "not <=" also catches NaN (an overflowed map or filter)
+        if (not math.hypot(wind[0], wind[1]) <= p.wind_h_max_m_s
+                or not abs(wind[2]) <= p.wind_v_max_m_s):
+            flags |= _IMPLAUSIBLE
         if flags & _BAD:
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
                             EstimateFlag(flags), load)
@@ -343,9 +359,10 @@ class WindEstimator:
 
     def _filtered(self, x: np.ndarray, bounds: np.ndarray, alpha: tuple[float, ...]
                   ) -> np.ndarray:
+        """The observer's filter per segment, warm-started as ``step`` runs it."""
         out = np.empty_like(x)
         for s0, s1 in itertools.pairwise(bounds):
-            out[s0:s1] = first_order_batch(x[s0:s1], alpha)
+            out[s0:s1] = first_order_batch(x[s0:s1], alpha, warm_start=True)
         return out
 
     def airflow_targets(self, b: SampleBatch, ar_n: np.ndarray) -> np.ndarray:
@@ -380,7 +397,7 @@ class WindEstimator:
         edges = np.array(sorted(runs))
         for s0, s1 in itertools.pairwise(edges):
             if ok[s0]:
-                out[s0:s1] = first_order_batch(x[s0:s1], alpha)
+                out[s0:s1] = first_order_batch(x[s0:s1], alpha, warm_start=True)
         return out
 
     def run_batch(self, b: SampleBatch) -> EstimateBatch:
@@ -450,6 +467,10 @@ class WindEstimator:
                 w, a_rel = y + vel, y
             ext = model.outside(corr, load)
             flags[idx[ext]] |= _EXTRAP
+            with np.errstate(invalid="ignore"):
+                implausible = ~((np.hypot(w[:, 0], w[:, 1]) <= p.wind_h_max_m_s)
+                                & (np.abs(w[:, 2]) <= p.wind_v_max_m_s))
+            flags[idx[implausible]] |= _IMPLAUSIBLE
             good = (flags[idx] & _BAD) == 0
             gi = idx[good]
             wind[gi], air[gi] = w[good], a_rel[good]
@@ -552,6 +573,8 @@ def _dynamic_filter(x: np.ndarray, alpha: np.ndarray, solved: np.ndarray, bounds
         f = s0 + int(np.argmax(ok))
         xs, al = x[f:s1].copy(), alpha[f:s1].copy()
         bad = ~solved[f:s1]
+        warm = 1.0 / np.cumsum(~bad)  # the warm start of step(): 1/(solved ticks so far)
+        al = np.maximum(al, warm)
         xs[bad], al[bad] = 0.0, 0.0  # α = 0: y stays exactly as it was
         y[f:s1] = scheduled_filter_batch(xs, al)
     return y

@@ -9,7 +9,8 @@ logs by the .tlog reader, so the hot path is plain attribute access and comparis
 Inputs (frames and units as DESIGN.md):
 
 * ``ATTITUDE`` roll/pitch/yaw rad → quaternion (w, x, y, z) FRD→NED via
-  :func:`windd.core.frames.euler_to_quat`; ``ATTITUDE_QUATERNION`` q1..q4 (normalised).
+  :func:`windd.core.frames.euler_to_quat` (an unwrapped yaw is wrapped,
+  :data:`YAW_MAX_RAD`); ``ATTITUDE_QUATERNION`` q1..q4 (normalised).
   While ``ATTITUDE_QUATERNION`` flows (one accepted within :data:`QUAT_FRESH_US` of an
   ``ATTITUDE``'s time), ``ATTITUDE`` is "superseded" (both describe the same estimate; the
   quaternion has no gimbal-lock singularity); when the quaternions stop, ``ATTITUDE`` is
@@ -37,20 +38,26 @@ because the ESC groups of one instant share a time). A step back of more than
 counts it, and all per-stream state starts afresh; a smaller step back or a repeat is
 rejected as ``time_not_monotonic``.
 
-Time jumps on a live link (found by fuzzing, tests/hardening): one CRC-valid frame with a
-wild timestamp must neither fake a reboot nor drag the daemon's clock years ahead. Two
-guards, off by default (log readers keep the plain rule above) and set by the daemon:
-``horizon_us`` — the latest autopilot time that is plausible now (the daemon's clock
-mapping plus :data:`TIME_AHEAD_US`); a message stamped later is a jump — and
-``confirm_jumps`` — a jump (ahead of the horizon, or back by more than
-:data:`REBOOT_BACKSTEP_US`) is taken as a new time base only when that many consecutive
-jump messages agree with each other (within :data:`REBOOT_BACKSTEP_US`); until then each
-is rejected as ``time_jump``. With the guards on, a message more than
-:data:`REBOOT_BACKSTEP_US` behind the link's latest time is such a jump too, whatever its
-own stream's last time: a wild burst that was confirmed as a new time base is undone by the
-next ``confirm_jumps`` messages of the true one (found by fuzzing: three agreeing ATTITUDEs
-1000 s ahead used to leave the attitude stream rejected, and the ESC stamps 1000 s ahead,
-for good).
+Time jumps on a live link: one CRC-valid frame with a wild timestamp must neither fake a
+reboot nor move the daemon's clock. Guards, off by default (log readers keep the plain rule
+above) and set by the daemon:
+
+* ``horizon_us`` — the latest autopilot time plausible now (the daemon's clock plus
+  :data:`TIME_AHEAD_US`): a message stamped later is rejected as ``time_jump``, and never
+  becomes a new time base (an autopilot's clock does not jump forward);
+* ``confirm_jumps`` with ``now_local_us`` — a step back of more than
+  :data:`REBOOT_BACKSTEP_US` (from its stream, or from the link's latest time) is a new
+  time base only when ``confirm_jumps`` agreeing messages of :data:`REBOOT_CONFIRM_STREAMS`
+  streams arrived over :data:`REBOOT_CONFIRM_US` with no message of the old time base in
+  between (a rebooted autopilot stops sending in the old one; an outlier or a spoofer among
+  the vehicle's frames does not stop them); until then each is rejected as ``time_jump``;
+* ``clock_sample`` — which accepted frames the daemon's clock may use: only those that
+  advance their stream no faster than local time (:data:`CLOCK_SLACK_US`).
+
+Plausibility: every value must lie within the physical bounds of :class:`InputLimits`
+(acceleration, speed, rotor speed, PWM range); the daemon and replay pass the vehicle's own
+(rotor speed against its ``rpm_max``, the PWM range of its curve), so a spoofed or corrupted
+frame that is CRC-valid but physically absurd never reaches the estimator.
 
 Nothing non-finite leaves the decoder. Rejection kinds (:data:`REJECT_KINDS`) are counted
 in :class:`DecodeStats`.
@@ -58,6 +65,7 @@ in :class:`DecodeStats`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -78,6 +86,7 @@ REJECT_KINDS = (
     "ignored",  # a type (or thrust source / servo port) the decoder does not use
     "superseded",  # ATTITUDE after ATTITUDE_QUATERNION has been seen
     "other_system",  # from a system id other than the one asked for
+    "other_component",  # from the vehicle's system but not its flight controller
     "bad_data",  # pymavlink's BAD_DATA (bad CRC, bad length, unknown framing)
     "time_jump",  # timestamp far ahead of the link's clock, or an unconfirmed big step back
 )
@@ -86,21 +95,59 @@ QUAT_NORM_TOL = 0.01
 """Largest accepted | |q| − 1 | of an ATTITUDE_QUATERNION (dimensionless)."""
 QUAT_FRESH_US = 500_000
 """An ``ATTITUDE_QUATERNION`` this recent (µs) supersedes ``ATTITUDE``."""
-ACCEL_MAX_MS2 = 400.0
-"""Largest accepted |specific force| component, m/s² (≈ 40 g; IMUs clip at 16–32 g)."""
-VEL_MAX_MS = 150.0
-"""Largest accepted |velocity| component, m/s."""
-RPM_MAX = 100_000.0
-"""Largest accepted rotor speed, rev/min (rpm < 0 is rejected too)."""
-PWM_MIN_US, PWM_MAX_US = 400, 2600
-"""Accepted PWM pulse range, µs; 0 (output off) is accepted as well."""
+YAW_MAX_RAD = 64 * 2 * math.pi
+"""Largest accepted |ATTITUDE.yaw|, rad. Yaw is periodic: an autopilot that reports it
+unwrapped (beyond ±π, ±2π) is wrapped into (−π, π]; beyond 64 turns float32 has lost the
+precision of a heading, so larger values are refused as ``out_of_range``."""
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Physical bounds of the decoded inputs; a message beyond them is ``out_of_range``.
+
+    ``accel_max_m_s2``: largest |specific force| (HIGHRES_IMU, m/s², 3-D magnitude);
+    ``accel_xy_max_m_s2``: largest |body x| and |body y| specific force, and largest
+    downward (+z) one (m/s²: a multirotor's thrust pulls along −z, so x, y and +z carry only
+    aerodynamic force and vibration);
+    ``speed_max_m_s``: largest |ground velocity| (LOCAL_POSITION_NED, m/s, 3-D magnitude);
+    ``rpm_max``: largest rotor speed (rev/min; negative is refused too);
+    ``pwm_min_us`` / ``pwm_max_us``: accepted servo pulse range (µs; 0 = output off is
+    accepted as well). The defaults are the widest any airframe needs (log readers without a
+    vehicle); the daemon and replay use the vehicle's own (``VehicleConfig.input_limits``).
+    """
+
+    accel_max_m_s2: float = 400.0
+    accel_xy_max_m_s2: float = 400.0
+    speed_max_m_s: float = 150.0
+    rpm_max: float = 100_000.0
+    pwm_min_us: float = 400.0
+    pwm_max_us: float = 2600.0
+
+
 REBOOT_BACKSTEP_US = 1_000_000
 """A stream's time stepping back by more than this (µs) is an autopilot reboot."""
-TIME_AHEAD_US = 1_000_000
+TIME_AHEAD_US = 150_000
 """How far (µs) past the daemon's estimate of the autopilot's present time a timestamp may
-lie (the daemon's ``horizon_us`` margin)."""
+lie (the daemon's ``horizon_us`` margin) once its clock has settled. A genuine frame is
+never ahead of that estimate (it is the link's least-delayed arrival), so this only absorbs
+drift and the spread of the streams' delays."""
+TIME_AHEAD_START_US = 1_000_000
+"""The margin while the daemon's clock is still settling (its first seconds)."""
+CLOCK_SLACK_US = 50_000
+"""A frame is a clock sample (:attr:`MavlinkDecoder.clock_sample`) only when its stream's
+time advanced by at most the local time since that stream's previous frame plus this (µs):
+a corrupted or spoofed time a little ahead is accepted in its stream, but never moves the
+daemon's clock."""
+REBOOT_CONFIRM_US = 300_000
+"""With the live-link guards on, a new time base (reboot) needs its frames to arrive over at
+least this long (µs, local arrival time) with no frame of the old time base in between."""
+REBOOT_CONFIRM_STREAMS = 2
+"""... from at least this many timestamped streams (attitude, IMU, velocity, thrust)."""
+UNKNOWN_IDS_KEPT = 16
+"""Unknown message ids counted one by one (the most frequent, space-saving); the rest are
+counted together: a flood of random ids cannot grow the counters."""
 
-_TWO_PI = 2.0 * math.pi + 1e-3
+_2PI = 2.0 * math.pi
 _PI = math.pi + 1e-3
 _HALF_PI = 0.5 * math.pi + 1e-3
 _ACCEL_BITS = 0b111
@@ -133,13 +180,29 @@ _THRUST_SOURCES = (None, "rpm", "pwm", "thrust")
 
 @dataclass
 class DecodeStats:
-    """Counters of one decoder: accepted messages per type, rejections per kind and per
-    (type, kind), and autopilot reboots seen."""
+    """Counters of one decoder: messages received from the vehicle per type, accepted per
+    type, rejections per kind and per (type, kind), and autopilot reboots seen.
+
+    Messages of unknown ids (pymavlink's ``UNKNOWN_<id>``) count under the type
+    ``"UNKNOWN"``; ``unknown_ids`` keeps the :data:`UNKNOWN_IDS_KEPT` most frequent ids."""
 
     accepted: Counter[str] = field(default_factory=Counter)
     rejected: Counter[str] = field(default_factory=Counter)
     rejected_by_type: Counter[tuple[str, str]] = field(default_factory=Counter)
     reboots: int = 0
+    received: Counter[str] = field(default_factory=Counter)
+    """Input messages from the vehicle (accepted or not), per type: does a stream arrive."""
+    unknown_ids: Counter[int] = field(default_factory=Counter)
+
+    def count_unknown(self, msg_id: int) -> None:
+        """One message of an unknown id (space-saving top-k: bounded memory)."""
+        u = self.unknown_ids
+        if msg_id in u or len(u) < UNKNOWN_IDS_KEPT:
+            u[msg_id] += 1
+            return
+        low, n = min(u.items(), key=lambda kv: kv[1])
+        del u[low]
+        u[msg_id] = n + 1
 
     @property
     def total_accepted(self) -> int:
@@ -156,6 +219,7 @@ class DecodeStats:
             "rejected": dict(self.rejected),
             "rejected_by_type": {f"{t}:{k}": n for (t, k), n in self.rejected_by_type.items()},
             "reboots": self.reboots,
+            "unknown_ids_top": {str(i): n for i, n in self.unknown_ids.most_common(5)},
         }
 
 
@@ -181,6 +245,7 @@ class MavlinkDecoder:
         rotors: int | None = None,
         system_id: int | None = None,
         confirm_jumps: int = 1,
+        limits: InputLimits | None = None,
     ) -> None:
         if thrust_source not in _THRUST_SOURCES:
             raise ValueError(
@@ -191,11 +256,27 @@ class MavlinkDecoder:
         self.thrust_source = thrust_source
         self.rotors = rotors
         self.system_id = system_id
+        self.component_id: int | None = None
+        """Accept inputs only from this component of ``system_id`` (None: any)."""
         if confirm_jumps < 1:
             raise ValueError(f"confirm_jumps must be >= 1, not {confirm_jumps}")
         self.confirm_jumps = confirm_jumps
+        self.limits = limits or InputLimits()
+        lim = self.limits
+        self._acc2 = lim.accel_max_m_s2 ** 2
+        self._acc_xy = lim.accel_xy_max_m_s2
+        self._vel2 = lim.speed_max_m_s ** 2
+        self._rpm_max = lim.rpm_max
+        self._pwm_lo, self._pwm_hi = lim.pwm_min_us, lim.pwm_max_us
         self.horizon_us: int | None = None
         """Latest plausible autopilot time (µs) now; None = no limit (set by the caller)."""
+        self.now_local_us: int | None = None
+        """The caller's local arrival time (µs) of the messages being decoded; with it, a new
+        time base must arrive over :data:`REBOOT_CONFIRM_US` (None: no such requirement)."""
+        self.clock_sample: tuple[int, int] | None = None
+        """(stream 0..3, autopilot µs) of the last decoded message when it carried its own
+        timestamp, was accepted, and advanced its stream by no more than the local time
+        since that stream's previous frame (+ :data:`CLOCK_SLACK_US`); None otherwise."""
         self.stats = DecodeStats()
         self._autopilot: tuple[int, int] | None = None
         want_rpm = thrust_source in (None, "rpm")
@@ -220,7 +301,10 @@ class MavlinkDecoder:
         """Latest autopilot time (µs since boot) seen on this link, or None."""
         self._t_att = self._t_imu = self._t_vel = self._t_rpm = self._t_pwm = -1
         self._t_quat = -1
-        self._jump: tuple[int, int] | None = None
+        self._jump: tuple[int, int, set[int], int | None] | None = None
+        """Pending new time base: (latest time, messages, streams, first local arrival)."""
+        self._prev: list[tuple[int, int] | None] = [None] * 4
+        """Per stream: (autopilot µs, local µs) of its last accepted own-time frame."""
         width = self.rotors or 0
         self._rpm: list[float] = [0.0] * width
         self._rpm_filled: list[bool] = [False] * width
@@ -229,6 +313,7 @@ class MavlinkDecoder:
         """Decode one pymavlink message; ``None`` if it is no input or was rejected."""
         mtype = msg.get_type()
         handler = self._handlers.get(mtype)
+        self.clock_sample = None
         if handler is None:
             if mtype in CLOCK_TYPES and self._autopilot == (
                 msg.get_srcSystem(),
@@ -248,6 +333,11 @@ class MavlinkDecoder:
         ):
             self._reject("other_system", mtype)
             return None
+        if (self.component_id is not None and mtype != "BAD_DATA"
+                and msg.get_srcComponent() != self.component_id):
+            self._reject("other_component", mtype)
+            return None
+        self.stats.received[mtype] += 1
         out = handler(msg, mtype)
         if out is not None and self._autopilot is None:
             self._autopilot = (msg.get_srcSystem(), msg.get_srcComponent())
@@ -266,15 +356,21 @@ class MavlinkDecoder:
     # -- bookkeeping -------------------------------------------------------------------
 
     def _reject(self, kind: str, mtype: str) -> None:
-        self.stats.rejected[kind] += 1
-        self.stats.rejected_by_type[(mtype, kind)] += 1
+        st = self.stats
+        st.rejected[kind] += 1
+        if mtype.startswith("UNKNOWN_"):
+            with contextlib.suppress(ValueError):
+                st.count_unknown(int(mtype[8:]))
+            mtype = "UNKNOWN"
+        st.rejected_by_type[(mtype, kind)] += 1
 
-    def _check_time(self, t: int, last: int, mtype: str, allow_equal: bool = False,
-                    own_time: bool = True) -> bool:
-        """True if ``t`` may follow ``last``; handles reboots (resets state, returns True).
+    def _check_time(self, t: int, last: int, mtype: str, stream: int,
+                    allow_equal: bool = False, own_time: bool = True) -> bool:
+        """True if ``t`` may follow ``last`` in ``stream`` (0 attitude, 1 IMU, 2 velocity,
+        3 thrust); handles reboots (resets state, returns True).
 
         ``own_time=False``: ``t`` was borrowed from the link clock (ESC_TELEMETRY), so it
-        says nothing against a pending jump of the timestamped streams."""
+        says nothing for or against a new time base."""
         h = self.horizon_us
         ahead = h is not None and t > h
         # With the live-link guards on, a stream back by more than a reboot step from the
@@ -287,11 +383,16 @@ class MavlinkDecoder:
             if t > last or (allow_equal and t == last):
                 if own_time:
                     self._jump = None
+                    self._sample(stream, t)
                 return True
             if last - t <= REBOOT_BACKSTEP_US:
                 self._reject("time_not_monotonic", mtype)
                 return False
-        if self._confirm_jump(t):
+        if ahead:
+            # An autopilot's clock never jumps forward: this is an outlier, never a reboot.
+            self._reject("time_jump", mtype)
+            return False
+        if own_time and self._confirm_jump(t, stream):
             self.stats.reboots += 1
             self._reset_state()
             self.horizon_us = None  # it was in the old time base
@@ -299,14 +400,36 @@ class MavlinkDecoder:
         self._reject("time_jump", mtype)
         return False
 
-    def _confirm_jump(self, t: int) -> bool:
-        """Count ``t`` towards a new time base; True once ``confirm_jumps`` agree."""
+    def _sample(self, stream: int, t: int) -> None:
+        now = self.now_local_us
+        prev = self._prev[stream]
+        if now is None:
+            self.clock_sample = (stream, t)
+            return
+        if prev is None or t - prev[0] <= now - prev[1] + CLOCK_SLACK_US:
+            self.clock_sample = (stream, t)
+        self._prev[stream] = (t, now)
+
+    def _confirm_jump(self, t: int, stream: int) -> bool:
+        """Count ``t`` towards a new time base (a reboot). True once ``confirm_jumps``
+        messages agree (within :data:`REBOOT_BACKSTEP_US`); with ``confirm_jumps`` > 1 they
+        must also come from :data:`REBOOT_CONFIRM_STREAMS` streams and (when
+        ``now_local_us`` is known) arrive over :data:`REBOOT_CONFIRM_US` — any frame of the
+        old time base in between starts the count again (see :meth:`_check_time`)."""
         j = self._jump
-        n = j[1] + 1 if j is not None and abs(t - j[0]) <= REBOOT_BACKSTEP_US else 1
-        if n >= self.confirm_jumps:
+        now = self.now_local_us
+        if j is not None and abs(t - j[0]) <= REBOOT_BACKSTEP_US:
+            t_ref, n, streams, first = max(t, j[0]), j[1] + 1, j[2] | {stream}, j[3]
+        else:
+            t_ref, n, streams, first = t, 1, {stream}, now
+        ok = n >= self.confirm_jumps
+        if ok and self.confirm_jumps > 1:
+            ok = (len(streams) >= REBOOT_CONFIRM_STREAMS
+                  and (now is None or first is None or now - first >= REBOOT_CONFIRM_US))
+        if ok:
             self._jump = None
             return True
-        self._jump = (t if j is None or n == 1 else max(t, j[0]), n)
+        self._jump = (t_ref, n, streams, first)
         return False
 
     def _clock(self, t: int) -> None:
@@ -324,10 +447,12 @@ class MavlinkDecoder:
             self._reject("superseded", mtype)
             return None
         r, p, y = msg.roll, msg.pitch, msg.yaw
-        if not (abs(r) <= _PI and abs(p) <= _HALF_PI and abs(y) <= _TWO_PI):
+        if not (abs(r) <= _PI and abs(p) <= _HALF_PI and abs(y) <= YAW_MAX_RAD):
             self._reject(_classify((r, p, y)), mtype)
             return None
-        if not self._check_time(t, self._t_att, mtype):
+        if not -_PI <= y <= _PI:
+            y = math.remainder(y, _2PI)
+        if not self._check_time(t, self._t_att, mtype, 0):
             return None
         self._t_att = t
         self._clock(t)
@@ -345,7 +470,7 @@ class MavlinkDecoder:
             self._reject("quat_norm", mtype)
             return None
         t = msg.time_boot_ms * 1000
-        if not self._check_time(t, self._t_att, mtype):
+        if not self._check_time(t, self._t_att, mtype, 0):
             return None
         self._t_att = t
         self._t_quat = t
@@ -358,11 +483,13 @@ class MavlinkDecoder:
             self._reject("no_accel", mtype)
             return None
         ax, ay, az = msg.xacc, msg.yacc, msg.zacc
-        if not (abs(ax) <= ACCEL_MAX_MS2 and abs(ay) <= ACCEL_MAX_MS2 and abs(az) <= ACCEL_MAX_MS2):
+        xy = self._acc_xy
+        if not (ax * ax + ay * ay + az * az <= self._acc2 and abs(ax) <= xy and abs(ay) <= xy
+                and az <= xy):
             self._reject(_classify((ax, ay, az)), mtype)
             return None
         t = msg.time_usec
-        if not self._check_time(t, self._t_imu, mtype):
+        if not self._check_time(t, self._t_imu, mtype, 1):
             return None
         self._t_imu = t
         self._clock(t)
@@ -371,11 +498,11 @@ class MavlinkDecoder:
 
     def _local_position(self, msg: Any, mtype: str) -> VelocityIn | None:
         vx, vy, vz = msg.vx, msg.vy, msg.vz
-        if not (abs(vx) <= VEL_MAX_MS and abs(vy) <= VEL_MAX_MS and abs(vz) <= VEL_MAX_MS):
+        if not vx * vx + vy * vy + vz * vz <= self._vel2:
             self._reject(_classify((vx, vy, vz)), mtype)
             return None
         t = msg.time_boot_ms * 1000
-        if not self._check_time(t, self._t_vel, mtype):
+        if not self._check_time(t, self._t_vel, mtype, 2):
             return None
         self._t_vel = t
         self._clock(t)
@@ -408,11 +535,12 @@ class MavlinkDecoder:
             self._reject("ignored", mtype)
             return None
         vals = [float(v) for v in rpm[:n]]
+        hi = self._rpm_max
         for v in vals:
-            if not 0.0 <= v <= RPM_MAX:
+            if not 0.0 <= v <= hi:
                 self._reject(_classify(vals), mtype)
                 return None
-        if not self._check_time(t, self._t_rpm, mtype, allow_equal=True, own_time=own_time):
+        if not self._check_time(t, self._t_rpm, mtype, 3, allow_equal=True, own_time=own_time):
             return None
         self._t_rpm = t
         if len(self._rpm) < width:
@@ -432,15 +560,16 @@ class MavlinkDecoder:
             return None
         names = _SERVO_FIELDS[: self.rotors] if self.rotors is not None else _SERVO_FIELDS
         vals = tuple(float(getattr(msg, name, 0)) for name in names)
+        lo, hi = self._pwm_lo, self._pwm_hi
         for v in vals:
-            if v != 0.0 and not PWM_MIN_US <= v <= PWM_MAX_US:
+            if v != 0.0 and not lo <= v <= hi:
                 self._reject("out_of_range", mtype)
                 return None
         t = msg.time_usec
         latest = self.latest_time_us
         if latest is not None and latest > 0xFFFFFFFF:
             t += ((latest - t + (1 << 31)) >> 32) << 32
-        if not self._check_time(t, self._t_pwm, mtype):
+        if not self._check_time(t, self._t_pwm, mtype, 3):
             return None
         self._t_pwm = t
         self._clock(t)
