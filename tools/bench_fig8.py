@@ -83,8 +83,8 @@ def fly(job: tuple[str, int, str, str, str]) -> str:
     return out
 
 
-MOCAP_UNCERTAINTY = ["uncertainty:", "  accel_repeat_m_s2: 0.0", "  level_error_deg: 0.03",
-                     "  level_wander_deg: 0.02"]
+MOCAP_UNCERTAINTY = ["uncertainty:", "  accel_repeat_m_s2: 0.0", "  level_error_deg: 0.01",
+                     "  level_wander_deg: 0.01"]
 """What a motion-capture lab's vehicle file says of its force offset: no accelerometer (the
 acceleration comes from the markers' velocity) and an attitude from a rigid marker set,
 whose misalignment with the thrust axis is the same on every flight (the calibration

@@ -19,7 +19,7 @@ from tests.service.harness import VEHICLE
 from windd import synthetic
 from windd.config import load_vehicle
 from windd.core.estimator import EstimateFlag, WindEstimator
-from windd.core.wind_model import fit_wind_model
+from windd.core.model_fit import fit_wind_model
 from windd.mavlink.decode import MavlinkDecoder
 from windd.mavlink.dialect import dialect
 

@@ -69,6 +69,8 @@ def test_reboot_resets_and_rerequests(tmp_path):
                 snap = d.daemon.snapshot()
     finally:
         gcs.close()
+    off = snap["offset"]       # the force offset in use is in every counters log line
+    assert off["enabled"] is False and len(off["b_n"]) == 2 and off["updates"] == 0
     c = snap["counters"]
     assert c["request_rounds"] == 2, c
     assert c["interval_accepted"] == 8, c

@@ -107,8 +107,11 @@ def test_missed_ticks_are_attributed_to_their_cause():
         assert t.stalls, "no stall"
         for s in t.stalls:
             assert s.cause == stall_cause(s.cpu_share, s.wait_share), s
-            assert s.late_s > 0.03
-        if t.stalls[-1].wait_share >= 0.3:  # waited for a CPU: not a fair trial
+        # on a busy host other, shorter stalls may come before or after: the callback's own
+        # 45 ms stall is the longest one
+        own = max(t.stalls, key=lambda s: s.late_s)
+        assert own.late_s > 0.03
+        if own.wait_share >= 0.3:  # waited for a CPU: not a fair trial
             return False
         assert t.missed_by[want] >= 3, (want, t.missed_by, list(t.stalls))
         return True

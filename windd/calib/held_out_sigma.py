@@ -31,7 +31,7 @@ from windd.core.uncertainty import sigma_table
 from windd.core.vertical import fit_vertical
 from windd.core.wind_model import FORMS, WindModel
 
-SIGMA_FOLDS = 10
+SIGMA_FOLDS = 20
 """Folds of the σ pass (at least)."""
 SETTLE_TAU = 3.0
 """Steady segments are scored from this many dynamic-filter time constants into them."""
