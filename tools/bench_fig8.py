@@ -39,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fig8_reference import Reference, Vehicle
 from pool_guard import worker_dies_with_parent
+from sigma_coverage import horizontal_coverage
 
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.cli import single_blas_thread
@@ -142,14 +143,6 @@ def _ref_errors(ref: Reference, vehicle: VehicleConfig, dirs: list[Path]) -> np.
         sel = _score_mask(t) & np.isfinite(w).all(axis=1)
         out.append(w[sel] - truth[sel, :2])
     return np.concatenate(out)
-
-
-def horizontal_coverage(err: np.ndarray, sigma_h: np.ndarray) -> tuple[float, float]:
-    """Shares of horizontal errors (M, 2) within ±1σ and ±2σ: |e_h| ≤ k √2 σ_h, σ_h being
-    per axis (E|e_h|² = 2σ_h²). Robust to anisotropy: errors all along one axis are
-    covered 68 % / 95 % as a 1-D Gaussian is; isotropic ones 63 % / 98 %."""
-    r = np.hypot(err[:, 0], err[:, 1]) / (math.sqrt(2.0) * sigma_h)
-    return float((r <= 1.0).mean()), float((r <= 2.0).mean())
 
 
 def _rmse(err: np.ndarray) -> float:
