@@ -1,37 +1,59 @@
-"""Accuracy benchmark against the paper's section V tables, on the simulated vehicle.
+"""Accuracy benchmark against the paper's section V tables, on the simulated airframes.
 
     python tools/bench_accuracy.py [--seeds 5] [--quick] [--jobs 2] [--work DIR]
+                                   [--airframes m300,light] [--scenarios A,B]
 
-Per seed: fly the simulator's calibration scenarios (``windd sim``), calibrate windd
-(``windd calibrate``) and the baselines (windd.baselines, on the same logs and truth), fly
-every validation scenario of the paper and run windd (``windd replay``, scalar and vector
+Per airframe (:data:`AIRFRAMES`: the M300-like vehicle first, then the light 2.6 kg one,
+each with its own vehicle file, :data:`VEHICLES`) and seed: fly the simulator's
+calibration scenarios, calibrate windd (``windd calibrate``, its defaults) and the
+baselines (windd.baselines, on the same logs and truth), fly every validation scenario of
+the paper — each opens with a 360° yaw turn (``windd.sim.scenarios.ROTATION_HOVER_S``,
+``ROTATION_END_S``) — and run windd (the function behind ``windd replay``,
+:func:`windd.evaluation.replay.replay`, on the log read once: scalar, vector and hybrid
 TPS, lag matching on and off) and the baselines side by side on the same aligned ticks.
-Also calibrates windd without a tunnel from the ``pattern-still-air`` (``--truth still``) and
-``pattern-steady-wind`` (``--truth unknown-steady``: the wind is not given) flights and runs
-those models as extra rows (:data:`PATTERN_ROWS`), with each one's ratio to the
-tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios`` in the JSON), and from the
-tunnel logs with ``windd calibrate --cv levels`` (:data:`LEVELS_CV_ROW`).
-On the flights that begin with a still-air hover (:data:`TRIM_WINDOWS_S`: the tunnel
-before it starts, the indoor flights' takeoff hover) every method also runs *trimmed* — the
-operator's bias trim over that hover: ``windd replay --bias-trim`` for windd's rows,
-:mod:`windd.baselines.trim` for each baseline — as rows ending in ", still-air trim";
-``windd_beats_baselines_trimmed`` holds the trimmed hybrid against the trimmed baselines,
-``pattern_ratios_trimmed`` the trimmed pattern rows against the trimmed reference, and
-``pattern_ratios_deployment`` the pattern rows as an operator would fly them (trimmed where
-the flight starts in still air, untrimmed outdoors).
-Prints one table per experiment — rows: windd scalar TPS, windd vector TPS, windd vector
-without lag matching, windd hybrid TPS, the levels-CV row, the pattern rows, each
-baseline, the paper's
-published rows — with mean ± SD over the seeds, then (last line) one JSON object with every
-figure, the paper's numbers and
-``windd_beats_baselines`` (per scenario and metric, windd hybrid TPS — :data:`COMPARED_ROW`
-— against each baseline's RMSE; ``windd_losses_by_row`` for every windd row;
-``windd_losses_beyond_noise`` the losses beyond one standard error of the paired per-seed
-difference).
+Every flight draws its own sensor errors (seed, scenario, flight): no validation flight
+shares its calibration flights' draws.
 
-While ``windd calibrate`` / ``windd replay`` are not installed (another branch builds
-them), the same steps run in-process on the core (fit_wind_model on the window-averaged
-training points; WindEstimator.run_batch) and the JSON says ``"windd_path": "in-process"``.
+Also calibrates windd without a tunnel from the ``pattern-still-air`` (``--truth still``)
+and ``pattern-steady-wind`` (``--truth unknown-steady``: the wind is not given) flights and
+runs those models as extra rows (:data:`PATTERN_ROWS`), with each one's ratio to the
+tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios``), and from the tunnel logs
+with ``windd calibrate --cv levels`` (:data:`LEVELS_CV_ROW`).
+
+The force offset (issue 15):
+
+* **still-air trim** — on the flights that begin in still air (:data:`TRIM_WINDOWS_S`: the
+  tunnel before it starts, the indoor flights' takeoff hover) every method also runs
+  *trimmed* over that hover (windd: ``replay --bias-trim``; each baseline:
+  :mod:`windd.baselines.trim`), as rows ending in ", still-air trim";
+* **offset learning** — :data:`OFFSET_LEARNING_ROW`: the vehicle file with
+  ``offset_learning: {enabled: true}`` (the in-flight offset filter), untrimmed;
+* **rotation trim** — :data:`ROTATION_TRIM_ROW`: a trim over the opening 360° turn
+  (:data:`ROTATION_TRIM_S`), on every flight, in whatever wind blows.
+
+Every row of a flight is scored on the same ticks: from :data:`TRIM_SETTLE_S` after the
+last mark's end (:func:`score_from_s`). JSON: ``offset_learning_ratio`` {airframe:
+{figure: learning / still-air trimmed}} with ``offset_learning_worst`` (criterion ≤ 1.15),
+``offset_learning_gain`` {airframe: {scenario: 1 − learning / untrimmed}} of the speed
+RMSE at true wind ≤ 3 m/s in the outdoor hover and circle (``offset_learning_gain_vector``
+the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py — and
+``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
+
+σ coverage (tools/sigma_coverage.py): for windd's rows the share of ticks whose error
+against the wind at the vehicle (truth.csv; the tunnel: its steady levels) lies within ±1σ
+and ±2σ, horizontal (|e_h| ≤ k√2σ_h) and vertical (|e_z| ≤ kσ_v): ``sigma_cover_1``,
+``sigma_cover_2``, ``sigma_cover_v_1``, ``sigma_cover_v_2`` {airframe: {scenario: share}}
+for :data:`COMPARED_ROW`, ``sigma_cover_by_row`` for every windd row.
+
+Prints, per airframe, one table per experiment — rows: windd scalar TPS, windd vector TPS,
+windd vector without lag matching, windd hybrid TPS, the offset rows, the levels-CV row,
+the pattern rows, each baseline, the trimmed rows, the paper's published rows — with mean ±
+SD over the seeds, the coverage, offset and trims tables, then (last line) one JSON object.
+Its top-level keys of before (``results``, ``windd_beats_baselines`` — per scenario and
+metric, windd hybrid TPS against each baseline's RMSE —, ``windd_losses``,
+``windd_losses_by_row``, ``windd_losses_beyond_noise``, ``pattern_ratios``, the trimmed
+ones, ``training_points``, ``baseline_fits``) are the first airframe's (the M300);
+``results_by_airframe`` and ``by_airframe`` hold every airframe's.
 
 Mapping to the paper: tunnel-validation = its Table (0/1/5/9/10 m/s; 9–10 lie outside the
 0–8 m/s calibration); outdoor-hover = Sec. V outdoor hover, against the 0.3 Hz anemometer
@@ -44,23 +66,28 @@ paper's dynamic trials 3–5 (its hover trials 1–2 are the outdoor-hover setti
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
-import importlib.util
 import json
 import math
 import os
-import subprocess
+import shutil
 import sys
 import tempfile
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import accuracy_tables
+import offset_figures
 from accuracy_metrics import horizontal_metrics, interp_rows, steady_levels, vertical_rmse
+from sigma_coverage import COVERAGE_KEYS, coverage
+from task_graph import Graph
 
 from windd.baselines import (
     BaselineEstimator,
@@ -72,16 +99,20 @@ from windd.baselines import (
 )
 from windd.baselines.trim import TrimmedMap, baseline_trim
 from windd.config import VehicleConfig, load_vehicle
-from windd.core.alignment import align_batch, tick_times
-from windd.core.estimator import WindEstimator
-from windd.core.model_fit import fit_wind_model
-from windd.core.telemetry import SampleBatch
-from windd.core.wind_model import CalibrationTable
-from windd.logs import read_log
-from windd.model_file import load_model, save_model
+from windd.core.telemetry import SampleBatch, TelemetryLog
+from windd.core.trim import TrimParams
+from windd.evaluation.replay import replay
+from windd.evaluation.run import align_log, read_vehicle_log
+from windd.evaluation.trim_replay import TrimMark
+from windd.model_file import load_model
+from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S
 
 ROOT = Path(__file__).resolve().parents[1]
-VEHICLE = ROOT / "configs" / "vehicles" / "sim-m300.yaml"
+AIRFRAMES = ("m300", "light")
+"""The simulator's airframes the benchmark flies, in this order (``--airframes``)."""
+VEHICLES = {af: ROOT / "configs" / "vehicles" / f"sim-{af}.yaml" for af in AIRFRAMES}
+"""Each airframe's vehicle file: what windd is told of it."""
+VEHICLE = VEHICLES["m300"]
 CALIBRATION = ("tunnel-sweep", "vertical-sweep")
 CALIBRATION_QUICK = ("tunnel-sweep-short", "vertical-sweep")
 VALIDATION = ("tunnel-validation", "outdoor-hover", "indoor-figure8", "indoor-translation",
@@ -93,20 +124,35 @@ SKIP_S = 5.0             # estimates in the first seconds of a log are not score
 TRIM_WINDOWS_S = {"tunnel-validation": (3.0, 19.0), "indoor-figure8": (3.0, 19.0),
                   "indoor-translation": (3.0, 19.0)}
 """Validation flights that begin with a still-air hover (the tunnel off; indoors: the
-simulator's TAKEOFF_HOVER_S) and the mark of it (s after the log's first tick) the trimmed
-rows use: ``windd replay --bias-trim`` for windd, :mod:`windd.baselines.trim` for the
-baselines — the same information for every method."""
+simulator's TAKEOFF_HOVER_S) and the mark of it (s of scenario time: after the log's first
+tick) the still-air-trimmed rows use: ``windd replay --bias-trim`` for windd,
+:mod:`windd.baselines.trim` for the baselines — the same information for every method. It
+turns less than 360° (the opening turn is under way), so windd measures it as a still-air
+trim."""
+ROTATION_TRIM_S = {sc: (ROTATION_HOVER_S - TrimParams().settle_s - 1.0, ROTATION_END_S)
+                   for sc in VALIDATION}
+"""The rotation trim's mark on every validation flight (s of scenario time): the hover
+before the opening 360° turn and the turn. windd's trim discards the first
+``TrimParams.settle_s`` of a mark, so the mark starts that long (and 1 s more) before the
+turn, and the turn lies whole in what is kept; it ends with the turn (the free flight moves
+off at once, and a trim refuses ground speed)."""
 TRIM_SETTLE_S = 5.0
-"""On a flight with a trim window every row, trimmed or not, is scored from this long after
-the mark's end (the same ticks for all; the filters have forgotten the switch)."""
+"""Every row of a flight, trimmed or not, is scored from this long after the end of the
+last mark on it (the same ticks for all; the filters have forgotten the switch)."""
 TRIM = ", still-air trim"
-"""Suffix of a trimmed row's name."""
+"""Suffix of a still-air-trimmed row's name."""
 WINDD_ROWS = {           # row name → (form, lag matching)
     "windd scalar TPS": ("scalar", True),
     "windd vector TPS": ("vector", True),
     "windd vector TPS, no lag matching": ("vector", False),
     "windd hybrid TPS": ("hybrid", True),
 }
+OFFSET_LEARNING_ROW = "windd hybrid TPS, offset learning"
+"""The compared row with the vehicle file's ``offset_learning: {enabled: true}``: the
+in-flight offset filter learns the flight's force offset as the heading turns; no trim."""
+ROTATION_TRIM_ROW = "windd hybrid TPS, rotation trim"
+"""The compared row trimmed over the opening turn (:data:`ROTATION_TRIM_S`)."""
+OFFSET_ROWS = (OFFSET_LEARNING_ROW, ROTATION_TRIM_ROW)
 LEVELS_CV_ROW = "windd hybrid TPS, λ by leave-one-level-out CV"
 """The compared row calibrated with ``windd calibrate --cv levels`` (same logs): λ of the
 TPS chosen leaving one speed level out, which sees each level's share of the calibration
@@ -145,6 +191,13 @@ SIM_SEED_OFFSET = {"pattern-steady-wind-fast": 1000}
 def pattern_key(row: str) -> str:
     """The name of a pattern row's model (``model-KEY.npz``, trim work ``trim-KEY``)."""
     return "+".join(PATTERN_ROWS[row][0])
+
+
+def airframe_dir(work: Path, airframe: str) -> Path:
+    """An airframe's part of the work directory: the M300's is the directory itself (as
+    tools/pattern_turbulence.py reads it), the others' a subdirectory by name."""
+    return work if airframe == "m300" else work / airframe
+
 
 PAPER = {
     "tunnel-validation": {
@@ -186,39 +239,52 @@ PAPER = {
 }
 
 
-# -- running the CLI -----------------------------------------------------------------------
-def _windd(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "windd", *args], capture_output=True,
-                          text=True, env=env, check=False)
+# -- running windd's commands -------------------------------------------------------------
+def _windd_cli(args: list[str], log_path: Path) -> int:
+    """``windd ARGS`` in this process (windd.cli.main), its output into ``log_path``."""
+    from windd.cli import main as windd_main
+
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with log_path.open("w") as fh, contextlib.redirect_stdout(fh), \
+            contextlib.redirect_stderr(fh):
+        try:
+            return windd_main(args)
+        except SystemExit as exc:  # argparse
+            return int(exc.code or 0)
 
 
-def _have(command: str) -> bool:
-    return importlib.util.find_spec(f"windd.commands.{command}") is not None
+def _tail(path: Path, n: int = 800) -> str:
+    return path.read_text(errors="replace")[-n:] if path.exists() else ""
 
 
-def simulate(scenario: str, seed: int, out: Path, duration: float | None) -> Path:
-    """``windd sim`` one scenario into ``out`` (reused when already there)."""
+def simulate(scenario: str, seed: int, out: Path, duration: float | None,
+             airframe: str = "m300") -> Path:
+    """One offline flight (``windd sim``'s code: :func:`windd.sim.offline.run_offline`)
+    into ``out`` (reused when already there; written beside it and renamed, so an
+    interrupted flight is never taken for a finished one)."""
+    from windd.sim.offline import run_offline
+
     if (out / "truth.csv").exists() and (out / "flight.tlog").exists():
         return out
-    args = ["sim", scenario, "--out", str(out), "--seed", str(seed)]
-    if duration is not None:
-        args += ["--duration", str(duration)]
-    r = _windd(*args)
-    if r.returncode != 0:
-        raise RuntimeError(f"windd sim {scenario} failed ({r.returncode}): {r.stderr[-800:]}")
+    tmp = out.with_name(out.name + ".partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    run_offline(scenario, tmp, seed=seed, airframe=airframe, duration_s=duration)
+    shutil.rmtree(out, ignore_errors=True)
+    tmp.rename(out)
     return out
 
 
 # -- inputs --------------------------------------------------------------------------------
 @dataclasses.dataclass
 class Flight:
-    """One simulated log, aligned, with its truth on the ticks."""
+    """One simulated log, aligned, with its truth on the ticks (NED m/s) and the log as
+    read (for windd's replay)."""
 
     batch: SampleBatch
     t_s: np.ndarray
     wind_true: np.ndarray
     anemometer: np.ndarray | None  # (M, 3): time_s, wind_n, wind_e
+    log: TelemetryLog | None = None
 
 
 def _csv(path: Path) -> tuple[list[str], np.ndarray]:
@@ -228,24 +294,24 @@ def _csv(path: Path) -> tuple[list[str], np.ndarray]:
 
 
 def load_flight(vehicle: VehicleConfig, d: Path) -> Flight:
-    log = read_log(d / "flight.tlog", vehicle.thrust.source, rotors=vehicle.rotors)
-    ticks = tick_times(log, vehicle.filter.rate_hz)
-    batch = align_batch(log, ticks)
+    """The flight in ``d`` read as ``windd replay`` reads it (the vehicle's thrust source,
+    its tick rate), with the true wind at the vehicle on the ticks."""
+    log = read_vehicle_log(d / "flight.tlog", vehicle)
+    batch = align_log(log, vehicle.filter.rate_hz)
     head, tr = _csv(d / "truth.csv")
-    t_s = ticks / 1e6
+    t_s = np.asarray(batch.time_us) / 1e6
     cols = [head.index(c) for c in ("wind_n", "wind_e", "wind_d")]
     wind = interp_rows(tr[:, 0], tr[:, cols], t_s)
     anemo = None
     if (d / "anemometer.csv").exists():
         ah, an = _csv(d / "anemometer.csv")
         anemo = an[:, [0, ah.index("wind_n"), ah.index("wind_e")]]
-    return Flight(batch, t_s, wind, anemo)
+    return Flight(batch, t_s, wind, anemo, log)
 
 
 # -- calibration ---------------------------------------------------------------------------
-def calibrate(vehicle_path: Path, dirs: list[Path], model_path: Path, sel: Selection
-              ) -> dict:
-    """windd's model (CLI, else in-process) and the baselines' maps, from the same logs."""
+def fit_baseline_maps(vehicle_path: Path, dirs: list[Path], sel: Selection) -> dict:
+    """The baselines' maps from the calibration logs (steady windows, true airflow)."""
     vehicle = load_vehicle(vehicle_path)
     params = vehicle.estimator_params()
     sets = []
@@ -254,23 +320,31 @@ def calibrate(vehicle_path: Path, dirs: list[Path], model_path: Path, sel: Selec
         ar_true = f.wind_true - np.asarray(f.batch.vel_n, float)
         sets.append(training_set(params, f.batch, ar_true, sel))
     ts = TrainingSet.concat(sets)
-    maps = fit_baselines(ts)
-    if _have("calibrate"):
-        args = ["calibrate", "--vehicle", str(vehicle_path)]
-        for d in dirs:
-            args += ["--log", str(d / "flight.tlog"), "--truth", str(d / "truth.csv")]
-        for out, extra in ((model_path, []), (levels_model_path(model_path), ["--cv", "levels"])):
-            r = _windd(*args, *extra, "--out", str(out))
-            if r.returncode != 0:
-                raise RuntimeError(f"windd calibrate failed ({r.returncode}): "
-                                   f"{r.stderr[-800:]}")
-        path = "cli"
-    else:
-        table = CalibrationTable(ts.force_c, ts.ar_c)
-        save_model(fit_wind_model(table, vehicle.name, form="vector",
-                                  horizontal_input=vehicle.observer.horizontal_input), model_path)
-        path = "in-process"
-    return {"maps": [m.to_dict() for m in maps], "windd_path": path, "points": len(ts)}
+    return {"maps": [m.to_dict() for m in fit_baselines(ts)], "points": len(ts)}
+
+
+def calibrate_windd(vehicle_path: Path, dirs: list[Path], model_path: Path,
+                    extra: tuple[str, ...] = ()) -> Path:
+    """``windd calibrate`` (its defaults, plus ``extra`` flags) from the logs and their
+    truth; its output in ``model_path``'s ``.log`` beside it."""
+    args = ["calibrate", "--vehicle", str(vehicle_path)]
+    for d in dirs:
+        args += ["--log", str(d / "flight.tlog"), "--truth", str(d / "truth.csv")]
+    log = model_path.with_suffix(".log")
+    rc = _windd_cli([*args, *extra, "--out", str(model_path)], log)
+    if rc != 0:
+        raise RuntimeError(f"windd calibrate {' '.join(extra)} failed ({rc}): {_tail(log)}")
+    return model_path
+
+
+def calibrate(vehicle_path: Path, dirs: list[Path], model_path: Path, sel: Selection
+              ) -> dict:
+    """windd's model (``windd calibrate``) and its ``--cv levels`` twin
+    (:func:`levels_model_path`), and the baselines' maps, from the same logs."""
+    out = fit_baseline_maps(vehicle_path, dirs, sel)
+    calibrate_windd(vehicle_path, dirs, model_path)
+    calibrate_windd(vehicle_path, dirs, levels_model_path(model_path), ("--cv", "levels"))
+    return {**out, "windd_path": "cli"}
 
 
 def levels_model_path(model_path: Path) -> Path:
@@ -278,56 +352,145 @@ def levels_model_path(model_path: Path) -> Path:
     return model_path.with_name(model_path.stem + "-levels-cv.npz")
 
 
+def calibrate_pattern(vehicle_path: Path, dirs: list[Path], truth: str, model_path: Path
+                      ) -> Path:
+    """``windd calibrate`` from pattern flights with ``truth`` for each ("still" or
+    "unknown-steady[:S]": the simulator's truth.csv is not given to it)."""
+    logs = [a for d in dirs for a in ("--log", str(d / "flight.tlog"), "--truth", truth)]
+    log = model_path.with_suffix(".log")
+    rc = _windd_cli(["calibrate", "--vehicle", str(vehicle_path), *logs, "--out",
+                     str(model_path)], log)
+    if rc != 0:
+        raise RuntimeError(f"windd calibrate --truth {truth} failed ({rc}): {_tail(log)}")
+    return model_path
+
+
 # -- evaluation ----------------------------------------------------------------------------
-def _variant_vehicle(base: Path, form: str, lag: bool, out: Path) -> Path:
-    text = base.read_text()
-    text += f"\nfilter:\n  form: {form}\n  lag_matching: {'true' if lag else 'false'}\n"
-    out.write_text(text)
+@dataclasses.dataclass(frozen=True)
+class RowSpec:
+    """One windd row: which model (``"tunnel"``, ``"levels-cv"`` or a pattern key), the
+    form, lag matching, the offset filter on or off, and its trim (None, ``"still-air"``:
+    :data:`TRIM_WINDOWS_S`, or ``"rotation"``: :data:`ROTATION_TRIM_S`)."""
+
+    name: str
+    model: str
+    form: str
+    lag: bool = True
+    learning: bool = False
+    trim: str | None = None
+
+
+def windd_rows(scenario: str, extra_models: dict[str, Path] | None, levels_cv: bool
+               ) -> list[RowSpec]:
+    """Every windd row run on a flight of ``scenario``."""
+    rows = [RowSpec(n, "tunnel", form, lag) for n, (form, lag) in WINDD_ROWS.items()]
+    rows += [RowSpec(OFFSET_LEARNING_ROW, "tunnel", "hybrid", learning=True),
+             RowSpec(ROTATION_TRIM_ROW, "tunnel", "hybrid", trim="rotation")]
+    if levels_cv:
+        rows.append(RowSpec(LEVELS_CV_ROW, "levels-cv", "hybrid"))
+    rows += [RowSpec(row, pattern_key(row), "vector") for row in extra_models or {}]
+    if scenario in TRIM_WINDOWS_S:
+        rows += [RowSpec(row, which, form, trim="still-air")
+                 for row, (form, which) in trimmed_windd_rows(extra_models, levels_cv).items()]
+    return rows
+
+
+def trimmed_windd_rows(extra_models: dict[str, Path] | None, levels_cv: bool = False
+                       ) -> dict[str, tuple[str, str]]:
+    """The still-air-trimmed windd rows: :data:`TRIMMED_WINDD_ROWS`, the levels-CV row when
+    its model exists and each pattern row given."""
+    rows = dict(TRIMMED_WINDD_ROWS)
+    if levels_cv:
+        rows[LEVELS_CV_ROW + TRIM] = ("hybrid", "levels-cv")
+    for row in extra_models or {}:
+        rows[row + TRIM] = ("vector", pattern_key(row))
+    return rows
+
+
+def _variant_vehicle(base: Path, form: str, lag: bool, out: Path, learning: bool = False
+                     ) -> Path:
+    """``base`` with ``filter.form``, ``filter.lag_matching`` and (``learning``)
+    ``offset_learning.enabled`` set, written to ``out``."""
+    data = yaml.safe_load(base.read_text()) or {}
+    data.setdefault("filter", {}).update(form=form, lag_matching=lag)
+    if learning:
+        data.setdefault("offset_learning", {})["enabled"] = True
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
     return out
 
 
-def _windd_estimates(vehicle_path: Path, model_path: Path, d: Path, f: Flight, form: str,
-                     lag: bool, work: Path, trim_s: tuple[float, float] | None = None
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """windd's wind (N, 3) and validity (N,) on the flight's ticks; ``trim_s``: a still-air
-    mark (s, log time base) for ``windd replay --bias-trim``."""
-    vpath = _variant_vehicle(vehicle_path, form, lag, work / f"vehicle-{form}-{int(lag)}.yaml")
-    if _have("replay"):
-        out = work / f"replay-{form}-{int(lag)}{'-trim' if trim_s else ''}"
-        extra = ["--bias-trim", f"{trim_s[0]:.3f}:{trim_s[1]:.3f}"] if trim_s else []
-        r = _windd("replay", "--vehicle", str(vpath), "--model", str(model_path), "--log",
-                   str(d / "flight.tlog"), "--out", str(out), "--no-plots", *extra)
-        if r.returncode != 0:
-            raise RuntimeError(f"windd replay failed ({r.returncode}): {r.stderr[-800:]}")
-        head, e = _csv(out / "estimates.csv")
-        t = e[:, head.index("time_s")]
-        w = e[:, [head.index(c) for c in ("wind_n", "wind_e", "wind_d")]]
-        valid = e[:, head.index("valid")] > 0.5
-        i = np.clip(np.searchsorted(t, f.t_s - 1e-4), 0, len(t) - 1)
-        same = np.abs(t[i] - f.t_s) < 1e-3
-        return np.where(same[:, None], w[i], np.nan), valid[i] & same
-    if trim_s:
-        raise RuntimeError("a trimmed row needs windd replay")
+@dataclasses.dataclass
+class Estimates:
+    """windd's output on a flight's ticks: wind (N, 3) NED m/s, valid (N,), σ_h and σ_v
+    (N,) m/s, and what each trim mark gave (trims.json's records)."""
+
+    wind: np.ndarray
+    valid: np.ndarray
+    sigma_h: np.ndarray
+    sigma_v: np.ndarray
+    trims: list[dict]
+
+
+def mark_s(f: Flight, window: tuple[float, float]) -> tuple[float, float]:
+    """A mark in scenario time → the log's time base (s): the log's first tick is at
+    scenario time 0."""
+    t0 = float(f.t_s[0])
+    return t0 + window[0], t0 + window[1]
+
+
+def windd_estimates(vehicle_path: Path, model_path: Path, f: Flight, spec: RowSpec,
+                    work: Path, mark: tuple[float, float] | None = None) -> Estimates:
+    """One windd row on the flight: ``windd replay``'s function with the row's vehicle
+    variant (written to ``work``) and ``model_path``; ``mark`` (s, log time base) a trim
+    mark as ``--bias-trim START:END``."""
+    vpath = _variant_vehicle(vehicle_path, spec.form, spec.lag,
+                             work / f"vehicle-{spec.form}-{int(spec.lag)}"
+                                    f"{'-learning' if spec.learning else ''}.yaml",
+                             spec.learning)
     vehicle = load_vehicle(vpath)
-    est = WindEstimator(vehicle.estimator_params(), load_model(model_path, vehicle.name))
-    out_b = est.run_batch(f.batch)
-    return out_b.wind_n, out_b.valid
+    model = load_model(model_path, vehicle.name)
+    if f.log is None:
+        raise ValueError("windd_estimates needs the flight's log (load_flight reads it)")
+    res = replay(f.log, vehicle, model, trims=[TrimMark(*mark)] if mark else ())
+    e = res.estimates
+    t = np.asarray(e.time_us) / 1e6
+    i = np.clip(np.searchsorted(t, f.t_s - 1e-4), 0, len(t) - 1)
+    same = np.abs(t[i] - f.t_s) < 1e-3
+    return Estimates(np.where(same[:, None], e.wind_n[i], np.nan), e.valid[i] & same,
+                     np.where(same, e.sigma_h[i], np.nan), np.where(same, e.sigma_v[i], np.nan),
+                     list(res.trims))
+
+
+def marks_s(scenario: str) -> list[tuple[float, float]]:
+    """The trim marks used on a flight of ``scenario`` (s of scenario time)."""
+    return [w for w in (TRIM_WINDOWS_S.get(scenario), ROTATION_TRIM_S.get(scenario)) if w]
 
 
 def score_from_s(scenario: str) -> float:
-    """Seconds after a flight's first tick from which it is scored."""
-    w = TRIM_WINDOWS_S.get(scenario)
-    return w[1] + TRIM_SETTLE_S if w else SKIP_S
+    """Seconds after a flight's first tick from which every row is scored: after the last
+    trim mark on it and :data:`TRIM_SETTLE_S` (or :data:`SKIP_S` without marks)."""
+    ends = [w[1] for w in marks_s(scenario)]
+    return max(ends) + TRIM_SETTLE_S if ends else SKIP_S
+
+
+def scored(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """The ticks (N,) a row is scored on: valid, finite, from :func:`score_from_s`."""
+    return (np.asarray(valid, bool) & np.isfinite(wind[:, :2]).all(axis=1)
+            & (f.t_s >= f.t_s[0] + score_from_s(scenario)))
+
+
+def tunnel_levels(f: Flight) -> dict[float, np.ndarray]:
+    """Per tunnel level (m/s), the ticks where the true speed has held it for 8 s."""
+    speed = np.hypot(f.wind_true[:, 0], f.wind_true[:, 1])
+    return steady_levels(f.t_s, speed, TUNNEL_LEVELS, settle_s=8.0)
 
 
 def score(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> dict:
     """The paper's figures for one scenario and method."""
-    sel = (valid & np.isfinite(wind[:, :2]).all(axis=1)
-           & (f.t_s >= f.t_s[0] + score_from_s(scenario)))
+    sel = scored(scenario, f, wind, valid)
     res: dict = {}
     if scenario == "tunnel-validation":
-        speed = np.hypot(f.wind_true[:, 0], f.wind_true[:, 1])
-        for v, mask in steady_levels(f.t_s, speed, TUNNEL_LEVELS, settle_s=8.0).items():
+        for v, mask in tunnel_levels(f).items():
             m = mask & sel
             h = horizontal_metrics(wind[m], f.wind_true[m], TUNNEL_FROM_DEG)
             res[f"{v:g}"] = {"speed_rmse": h["speed_rmse"], "dir_rmse": h["dir_rmse"]}
@@ -347,84 +510,85 @@ def score(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> dict
     return res
 
 
-def calibrate_pattern(vehicle_path: Path, dirs: list[Path], truth: str, model_path: Path
-                      ) -> Path:
-    """``windd calibrate`` from pattern flights with ``truth`` for each ("still" or
-    "unknown-steady[:S]": the simulator's truth.csv is not given to it)."""
-    logs = [a for d in dirs for a in ("--log", str(d / "flight.tlog"), "--truth", truth)]
-    r = _windd("calibrate", "--vehicle", str(vehicle_path), *logs, "--out", str(model_path))
-    if r.returncode != 0:
-        raise RuntimeError(f"windd calibrate --truth {truth} failed ({r.returncode}): "
-                           f"{r.stderr[-800:]}")
-    return model_path
+def vehicle_ticks(scenario: str, f: Flight, e: Estimates) -> np.ndarray:
+    """The ticks (N,) a row's σ coverage and vertical error are taken on: the scored ones
+    (:func:`scored`); in the tunnel only those of its steady levels."""
+    sel = scored(scenario, f, e.wind, e.valid)
+    if scenario == "tunnel-validation":
+        sel &= np.logical_or.reduce(list(tunnel_levels(f).values()))
+    return sel
+
+
+def sigma_figures(scenario: str, f: Flight, e: Estimates) -> dict:
+    """σ coverage of one windd row (tools/sigma_coverage.py) against the wind at the
+    vehicle, on :func:`vehicle_ticks`."""
+    return coverage(e.wind, f.wind_true, e.sigma_h, e.sigma_v, vehicle_ticks(scenario, f, e))
+
+
+def vertical_figures(scenario: str, f: Flight, e: Estimates) -> dict:
+    """RMSE and mean of one windd row's vertical error against the wind at the vehicle
+    (m/s, NED: > 0 is the estimate too far downward), on :func:`vehicle_ticks`."""
+    sel = vehicle_ticks(scenario, f, e)
+    ez = e.wind[sel, 2] - f.wind_true[sel, 2]
+    ez = ez[np.isfinite(ez)]
+    if not len(ez):
+        return {"vert_rmse": math.nan, "vert_bias": math.nan}
+    return {"vert_rmse": float(np.sqrt(np.mean(ez**2))), "vert_bias": float(ez.mean())}
+
+
+def _trim_record(trims: list[dict]) -> dict | None:
+    keep = ("start_s", "end_s", "from_s", "accepted", "kind", "trim_n", "sd_n", "wind_n",
+            "heading_range_deg", "reason")
+    return {k: trims[0].get(k) for k in keep} if trims else None
 
 
 def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: str, d: Path,
              work: Path, extra_models: dict[str, Path] | None = None) -> dict:
-    """Every method's figures on one validation flight; ``extra_models``: row → model file,
-    run as windd vector TPS with lag matching. On a flight with a trim window
-    (:data:`TRIM_WINDOWS_S`) also the trimmed rows: windd's and each baseline's."""
-    pattern_models = {pattern_key(row): p for row, p in (extra_models or {}).items()}
+    """Every method on one validation flight: ``{"rows": {row: figures}, "coverage": {row:
+    σ coverage}, "vertical": {row: vertical error}, "low_wind": {row: low-wind errors},
+    "trims": {row: trim record}}`` (all but the first for windd's rows only).
+    ``extra_models``: pattern row → model file."""
+    models = {"tunnel": model_path, **{pattern_key(r): p for r, p in (extra_models or {}).items()}}
+    levels = levels_model_path(model_path)
+    if levels.exists():
+        models["levels-cv"] = levels
     vehicle = load_vehicle(vehicle_path)
     f = load_flight(vehicle, d)
     work.mkdir(parents=True, exist_ok=True)
-    out = {}
-    for row, (form, lag) in WINDD_ROWS.items():
-        w, v = _windd_estimates(vehicle_path, model_path, d, f, form, lag, work)
-        out[row] = score(scenario, f, w, v)
-    for k, (row, mpath) in enumerate((extra_models or {}).items()):
-        sub = work / f"pattern{k}"
-        sub.mkdir(exist_ok=True)
-        w, v = _windd_estimates(vehicle_path, mpath, d, f, "vector", True, sub)
-        out[row] = score(scenario, f, w, v)
-    levels = levels_model_path(model_path)
-    if levels.exists():
-        sub = work / "levels-cv"
-        sub.mkdir(exist_ok=True)
-        w, v = _windd_estimates(vehicle_path, levels, d, f, "hybrid", True, sub)
-        out[LEVELS_CV_ROW] = score(scenario, f, w, v)
+    out: dict = {"rows": {}, "coverage": {}, "vertical": {}, "low_wind": {}, "trims": {}}
+    for spec in windd_rows(scenario, extra_models, levels.exists()):
+        window = {"still-air": TRIM_WINDOWS_S, "rotation": ROTATION_TRIM_S}.get(
+            spec.trim or "", {}).get(scenario)
+        e = windd_estimates(vehicle_path, models[spec.model], f, spec, work,
+                            mark_s(f, window) if window else None)
+        out["rows"][spec.name] = score(scenario, f, e.wind, e.valid)
+        out["coverage"][spec.name] = sigma_figures(scenario, f, e)
+        out["vertical"][spec.name] = vertical_figures(scenario, f, e)
+        if scenario in offset_figures.GAIN_SCENARIOS:
+            out["low_wind"][spec.name] = offset_figures.low_wind_metrics(
+                e.wind, f.wind_true, scored(scenario, f, e.wind, e.valid))
+        if spec.trim:
+            out["trims"][spec.name] = _trim_record(e.trims)
     params = vehicle.estimator_params()
     for md in maps:
         est = BaselineEstimator(params, map_from_dict(md)).run(f.batch)
-        out[est_name(md)] = score(scenario, f, est.wind_n, est.valid)
+        out["rows"][est_name(md)] = score(scenario, f, est.wind_n, est.valid)
     window = TRIM_WINDOWS_S.get(scenario)
-    if window is None:
-        return out
-    t0 = f.t_s[0]
-    mark = (t0 + window[0], t0 + window[1])
-    models = {"tunnel": model_path, **pattern_models}
-    if levels.exists():
-        models["levels-cv"] = levels
-    for row, (form, which) in trimmed_windd_rows(extra_models, levels.exists()).items():
-        sub = work / f"trim-{which}"
-        sub.mkdir(exist_ok=True)
-        w, v = _windd_estimates(vehicle_path, models[which], d, f, form, True, sub, mark)
-        out[row] = score(scenario, f, w, v)
-    for md in maps:
-        base = BaselineEstimator(params, map_from_dict(md))
-        trim = baseline_trim(base, f.batch, int(mark[0] * 1e6), int(mark[1] * 1e6))
-        est = BaselineEstimator(params, TrimmedMap(base.map, tuple(trim))).run(f.batch)
-        out[est_name(md) + TRIM] = score(scenario, f, est.wind_n, est.valid)
+    if window is not None:
+        mark = mark_s(f, window)
+        for md in maps:
+            base = BaselineEstimator(params, map_from_dict(md))
+            trim = baseline_trim(base, f.batch, int(mark[0] * 1e6), int(mark[1] * 1e6))
+            est = BaselineEstimator(params, TrimmedMap(base.map, tuple(trim))).run(f.batch)
+            out["rows"][est_name(md) + TRIM] = score(scenario, f, est.wind_n, est.valid)
     return out
-
-
-def trimmed_windd_rows(extra_models: dict[str, Path] | None, levels_cv: bool = False
-                       ) -> dict[str, tuple[str, str]]:
-    """The trimmed windd rows: :data:`TRIMMED_WINDD_ROWS`, the levels-CV row when its model
-    exists and each pattern row given."""
-    rows = dict(TRIMMED_WINDD_ROWS)
-    if levels_cv:
-        rows[LEVELS_CV_ROW + TRIM] = ("hybrid", "levels-cv")
-    for row in extra_models or {}:
-        rows[row + TRIM] = ("vector", pattern_key(row))
-    return rows
 
 
 def est_name(md: dict) -> str:
     return map_from_dict(md).name
 
 
-# -- aggregation and printing --------------------------------------------------------------
+# -- aggregation ---------------------------------------------------------------------------
 def _leaves(d: dict, prefix: tuple = ()) -> dict[tuple, float]:
     out = {}
     for k, v in d.items():
@@ -453,87 +617,6 @@ def aggregate(per_seed: list[dict]) -> dict:
         node[k[-1]] = [mean, sd]
     return out
 
-
-def _fmt(x: list[float] | None, nd: int = 2) -> str:
-    if x is None or not math.isfinite(x[0]):
-        return "—"
-    return f"{x[0]:.{nd}f}±{x[1]:.{nd}f}"
-
-
-def _pfmt(x: float | None, nd: int = 2) -> str:
-    return "—" if x is None else f"{x:.{nd}f}"
-
-
-def _table(title: str, header: list[str], rows: list[list[str]]) -> str:
-    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-    lines = [title, "  " + "  ".join(h.ljust(w) if i == 0 else h.rjust(w)
-                                     for i, (h, w) in enumerate(zip(header, widths,
-                                                                    strict=True)))]
-    lines.append("  " + "  ".join("-" * w for w in widths))
-    for r in rows:
-        lines.append("  " + "  ".join(c.ljust(w) if i == 0 else c.rjust(w)
-                                      for i, (c, w) in enumerate(zip(r, widths, strict=True))))
-    return "\n".join(lines)
-
-
-def render(agg: dict, all_methods: list[str], scenarios: list[str]) -> str:
-    """The tables; each lists the rows that have figures for its scenario."""
-    out = []
-    g = lambda m, *ks: _get(agg, m, *ks)  # noqa: E731
-
-    def rows_for(sc: str) -> list[str]:
-        return [m for m in all_methods if g(m, sc) is not None]
-
-    methods = rows_for("tunnel-validation")
-    if "tunnel-validation" in scenarios:
-        hdr = ["method"] + [f"{v:g} m/s {q}" for v in TUNNEL_LEVELS for q in ("v", "θ°")]
-        rows = [[m] + [_fmt(g(m, "tunnel-validation", f"{v:g}", k), nd)
-                       for v in TUNNEL_LEVELS
-                       for k, nd in (("speed_rmse", 2), ("dir_rmse", 1))] for m in methods]
-        rows += [[p] + [_pfmt(vals[f"{v:g}"][i], nd) for v in TUNNEL_LEVELS
-                        for i, nd in ((0, 2), (1, 1))]
-                 for p, vals in PAPER["tunnel-validation"].items()]
-        out.append(_table("Wind tunnel validation: RMSE of speed (m/s) and direction (deg)",
-                          hdr, rows))
-    for sc, title in (("outdoor-hover", "Outdoor hover"), ("outdoor-circle", "Outdoor circle")):
-        if sc not in scenarios:
-            continue
-        hdr = ["method", "anem v RMSE", "r", "anem θ RMSE", "r", "vehicle v RMSE", "r",
-               "vehicle θ RMSE", "r"]
-        rows = []
-        for m in rows_for(sc):
-            row = [m]
-            for ref in ("anemometer", "vehicle"):
-                for k, nd in (("speed_rmse", 2), ("speed_r", 2), ("dir_rmse", 1),
-                              ("dir_r", 2)):
-                    row.append(_fmt(g(m, sc, ref, k), nd))
-            rows.append(row)
-        rows += [[p, _pfmt(v[0]), _pfmt(v[1]), _pfmt(v[2], 1), _pfmt(v[3]), "", "", "", ""]
-                 for p, v in PAPER[sc].items()]
-        out.append(_table(f"{title}: RMSE (m/s, deg) and Pearson r, against the anemometer "
-                          "(as the paper) and the wind at the vehicle", hdr, rows))
-    for sc, title in (("indoor-figure8", "Indoor figure-eight (still air)"),
-                      ("indoor-translation", "Indoor fast translation (still air)")):
-        if sc not in scenarios:
-            continue
-        hdr = ["method", "horizontal RMSE", "direction RMSE", "vertical RMSE"]
-        rows = [[m, _fmt(g(m, sc, "speed_rmse")), _fmt(g(m, sc, "dir_rmse"), 1),
-                 _fmt(g(m, sc, "vert_rmse"))] for m in rows_for(sc)]
-        rows += [[p, _pfmt(v[0]), _pfmt(v[1], 1), _pfmt(v[2])] for p, v in PAPER[sc].items()]
-        out.append(_table(f"{title}: RMSE (m/s, deg)", hdr, rows))
-    if "outdoor-free" in scenarios:
-        hdr = ["method", "anem v RMSE", "anem θ RMSE", "vehicle v RMSE", "vehicle θ RMSE"]
-        rows = [[m, _fmt(g(m, "outdoor-free", "anemometer", "speed_rmse")),
-                 _fmt(g(m, "outdoor-free", "anemometer", "dir_rmse"), 1),
-                 _fmt(g(m, "outdoor-free", "vehicle", "speed_rmse")),
-                 _fmt(g(m, "outdoor-free", "vehicle", "dir_rmse"), 1)]
-                for m in rows_for("outdoor-free")]
-        for p, trials in PAPER["outdoor-free"].items():
-            dyn = np.array(trials[2:])
-            rows.append([f"{p}, trials 3-5", f"{dyn[:, 0].mean():.2f}±{dyn[:, 0].std(ddof=1):.2f}",
-                         f"{dyn[:, 1].mean():.1f}±{dyn[:, 1].std(ddof=1):.1f}", "", ""])
-        out.append(_table("Outdoor extended free flight (dynamic): RMSE (m/s, deg)", hdr, rows))
-    return "\n\n".join(out)
 
 
 def _get(agg: dict, *keys: str) -> list[float] | None:
@@ -676,6 +759,221 @@ def losses_beyond_noise(per_seed: list[dict], beats: dict, row: str) -> list[str
     return sorted(out)
 
 
+
+
+# -- one airframe's report -----------------------------------------------------------------
+@dataclasses.dataclass
+class AirframeRun:
+    """Everything measured on one airframe: per seed the rows' figures, σ coverage,
+    vertical and low-wind errors ({row: {scenario: …}}), the trims ({row: {scenario:
+    [record per seed]}}) and each seed's calibration (baseline maps, training points)."""
+
+    airframe: str
+    per_seed: list[dict]
+    coverage: list[dict]
+    vertical: list[dict]
+    low_wind: list[dict]
+    trims: dict
+    calibrations: list[dict]
+
+
+def summarize(run: AirframeRun, scenarios: list[str], patterns: bool) -> tuple[dict, list[str]]:
+    """The comparisons of one airframe (the JSON keys of the first airframe's report) and
+    the lines that say them."""
+    agg = aggregate(run.per_seed)
+    per_seed = run.per_seed
+    baselines = [map_from_dict(m).name for m in run.calibrations[0]["maps"]]
+    lines = []
+    beats = comparisons(agg, baselines, scenarios)
+    losses = sorted(f"{k} vs {b}" for k, v in beats.items() for b, ok in v.items() if not ok)
+    n_won = sum(all(v.values()) for v in beats.values())
+    beyond = losses_beyond_noise(per_seed, beats, COMPARED_ROW)
+    lines.append(f"{COMPARED_ROW} beats every baseline on {n_won} of {len(beats)} RMSE figures"
+                 + (f"; loses: {', '.join(losses)}" if losses else "")
+                 + (f" (beyond one standard error of the paired per-seed difference: "
+                    f"{', '.join(beyond) or 'none'})" if losses else ""))
+    losses_by_row = {row: sorted(f"{k} vs {b}" for k, v in
+                                 comparisons(agg, baselines, scenarios, row).items()
+                                 for b, ok in v.items() if not ok)
+                     for row in (*WINDD_ROWS, *OFFSET_ROWS, LEVELS_CV_ROW) if row in agg}
+    for row, lo in losses_by_row.items():
+        if row != COMPARED_ROW:
+            lines.append(f"({row}: loses {len(lo)})")
+    trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
+    beats_t = comparisons(agg, [b + TRIM for b in baselines], trim_sc, COMPARED_ROW + TRIM)
+    losses_t = sorted(f"{k} vs {b}" for k, v in beats_t.items() for b, ok in v.items() if not ok)
+    beyond_t = losses_beyond_noise(per_seed, beats_t, COMPARED_ROW + TRIM)
+    if beats_t:
+        lines.append(f"with the still-air trim ({', '.join(trim_sc)}; every method trimmed): "
+                     f"{COMPARED_ROW + TRIM} beats every trimmed baseline on "
+                     f"{sum(all(v.values()) for v in beats_t.values())} of {len(beats_t)} "
+                     f"RMSE figures" + (f"; loses: {', '.join(losses_t)}" if losses_t else "")
+                     + (f" (beyond one standard error: {', '.join(beyond_t) or 'none'})"
+                        if losses_t else ""))
+    ratios = pattern_ratios(agg, scenarios, per_seed) if patterns else {}
+    ratios_t = pattern_ratios(agg, trim_sc, per_seed, TRIM) if patterns else {}
+    for rs, ref_row in ((ratios, REFERENCE_ROW), (ratios_t, REFERENCE_ROW + TRIM)):
+        for row, r in rs.items():
+            floor = (f"; beyond it only within one standard error over the seeds: "
+                     f"{', '.join(r['noise_floor'])}" if r["noise_floor"] else "")
+            lines.append(f"{row}: worst ratio to {ref_row} {r['worst_ratio']:.2f} "
+                         f"({r['worst']}), allowed {r['allowed']:.2f}{floor}: "
+                         f"{'within' if r['within'] else 'NOT within'}")
+    deploy = deployment_ratios(ratios, ratios_t, trim_sc)
+    for row, r in deploy.items():
+        lines.append(f"{row}, trimmed where the flight starts in still air: worst ratio "
+                     f"{r['worst_ratio']:.2f} ({r['worst']}), allowed {r['allowed']:.2f}: "
+                     f"{'within' if r['within'] else 'NOT within'}")
+    return {
+        "training_points": [c["points"] for c in run.calibrations],
+        "baseline_fits": dict(enumerate(c["maps"] for c in run.calibrations)),
+        "windd_beats_baselines": beats, "windd_losses": losses,
+        "windd_losses_beyond_noise": beyond, "windd_losses_by_row": losses_by_row,
+        "pattern_ratios": ratios,
+        "windd_beats_baselines_trimmed": beats_t, "windd_losses_trimmed": losses_t,
+        "windd_losses_trimmed_beyond_noise": beyond_t,
+        "pattern_ratios_trimmed": ratios_t, "pattern_ratios_deployment": deploy,
+    }, lines
+
+
+def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
+    """The issue-15 figures of one airframe: σ coverage of :data:`COMPARED_ROW` and of every
+    windd row, the offset-learning ratios and gains, the low-wind errors behind them."""
+    agg = aggregate(run.per_seed)
+    cov = aggregate(run.coverage)
+    low = aggregate(run.low_wind)
+    trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
+    ratios = offset_figures.learning_ratios(agg.get(OFFSET_LEARNING_ROW, {}),
+                                            agg.get(COMPARED_ROW + TRIM, {}), trim_sc,
+                                            _leaves, _undefined)
+    out: dict = {k: {sc: _mean_of(_get(cov, COMPARED_ROW, sc, k)) for sc in scenarios}
+                 for k in COVERAGE_KEYS}
+    out.update(sigma_cover_by_row=cov, vertical_by_row=aggregate(run.vertical),
+               offset_learning_ratio=ratios,
+               offset_learning_worst=offset_figures.worst(ratios),
+               offset_learning_gain=offset_figures.learning_gains(
+                   low, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
+               offset_learning_gain_vector=offset_figures.learning_gains(
+                   low, OFFSET_LEARNING_ROW, COMPARED_ROW, "vector_rmse"),
+               low_wind=low, trims=run.trims)
+    return out
+
+
+def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], extra: dict
+                    ) -> str:
+    """Every table of one airframe, with the comparison lines."""
+    agg = aggregate(run.per_seed)
+    baselines = [map_from_dict(m).name for m in run.calibrations[0]["maps"]]
+    trimmed = [r for r in agg if r.endswith(TRIM)]
+    methods = [*WINDD_ROWS, *OFFSET_ROWS,
+               *(r for r in (LEVELS_CV_ROW, *PATTERN_ROWS) if r in agg), *baselines,
+               *(r for r in trimmed if r.startswith("windd")),
+               *(r for r in trimmed if not r.startswith("windd"))]
+    windd = [m for m in methods if m.startswith("windd")]
+    parts = [accuracy_tables.render(agg, methods, scenarios, PAPER, TUNNEL_LEVELS),
+             "\n".join(lines),
+             accuracy_tables.render_coverage(extra["sigma_cover_by_row"], windd, scenarios),
+             accuracy_tables.render_vertical(extra["vertical_by_row"], windd, scenarios),
+             accuracy_tables.render_offset(
+                 extra["offset_learning_ratio"], extra["offset_learning_worst"],
+                 extra["offset_learning_gain"], extra["offset_learning_gain_vector"],
+                 extra["low_wind"], (OFFSET_LEARNING_ROW, COMPARED_ROW),
+                 offset_figures.ALLOWED_RATIO, offset_figures.WANTED_GAIN,
+                 offset_figures.LOW_WIND_M_S),
+             accuracy_tables.render_trims(run.trims)]
+    return "\n\n".join(parts)
+
+
+def _mean_of(x: object) -> float:
+    """The mean of a ``[mean, sd]`` figure; NaN when missing."""
+    return float(x[0]) if isinstance(x, list) and x and x[0] is not None else math.nan
+
+
+# -- the jobs ------------------------------------------------------------------------------
+def evaluate_job(vehicle_path: Path, scenario: str, d: Path, work: Path,
+                 keys: dict[str, object], extra_models: dict[str, Path],
+                 needs: dict | None = None) -> dict:
+    """:func:`evaluate` once the flight and the calibrations (``keys``: "model",
+    "baselines" → the jobs' keys in ``needs``) are done."""
+    needs = needs or {}
+    return evaluate(vehicle_path, needs[keys["model"]], needs[keys["baselines"]]["maps"],
+                    scenario, d, work, extra_models)
+
+
+def build_graph(work: Path, airframes: list[str], seeds: list[int], cal: tuple[str, ...],
+                patterns: list[str], scenarios: list[str], quick: bool, sel: Selection
+                ) -> Graph:
+    """Flights, then calibrations, then evaluations, per airframe and seed (longest first
+    within each stage; a job starts as soon as what it needs is done)."""
+    from windd.sim.scenarios import SCENARIOS
+
+    g = Graph()
+
+    def seed_dir(af: str, seed: int) -> Path:
+        return airframe_dir(work, af) / f"seed{seed}"
+
+    def length(sc: str) -> float:
+        return (QUICK_DURATION_S.get(sc) if quick else None) or SCENARIOS[sc].duration_s
+
+    pattern_rows = {row: spec for row, spec in PATTERN_ROWS.items()
+                    if set(spec[0]) <= set(patterns)}
+    for af in airframes:
+        for seed in seeds:
+            for sc in dict.fromkeys((*cal, *patterns, *scenarios)):
+                stage = 0 if sc in cal or sc in patterns else 2
+                g.add(("fly", af, seed, sc), simulate, sc, seed + SIM_SEED_OFFSET.get(sc, 0),
+                      seed_dir(af, seed) / sc, QUICK_DURATION_S.get(sc) if quick else None, af,
+                      priority=stage - length(sc) / 1e5)
+    for af in airframes:
+        vpath = VEHICLES[af]
+        for seed in seeds:
+            sd = seed_dir(af, seed)
+            dirs = [sd / sc for sc in cal]
+            fly_cal = tuple(("fly", af, seed, sc) for sc in cal)
+            g.add(("baselines", af, seed), fit_baseline_maps, vpath, dirs, sel, needs=fly_cal,
+                  priority=1)
+            g.add(("model", af, seed), calibrate_windd, vpath, dirs, sd / "model.npz",
+                  needs=fly_cal, priority=1)
+            g.add(("levels", af, seed), calibrate_windd, vpath, dirs,
+                  levels_model_path(sd / "model.npz"), ("--cv", "levels"), needs=fly_cal,
+                  priority=1)
+            extra = {}
+            for row, (scs, truth, _) in pattern_rows.items():
+                extra[row] = sd / f"model-{pattern_key(row)}.npz"
+                g.add(("pattern", af, seed, row), calibrate_pattern, vpath,
+                      [sd / sc for sc in scs], truth, extra[row],
+                      needs=tuple(("fly", af, seed, sc) for sc in scs), priority=1)
+            for sc in scenarios:
+                keys = {"model": ("model", af, seed), "baselines": ("baselines", af, seed)}
+                g.add(("eval", af, seed, sc), evaluate_job, vpath, sc, sd / sc,
+                      sd / f"eval-{sc}", keys, extra,
+                      needs=(("fly", af, seed, sc), *keys.values(), ("levels", af, seed),
+                             *(("pattern", af, seed, row) for row in extra)),
+                      priority=3 - length(sc) / 1e5)
+    return g
+
+
+def collect(results: dict, airframe: str, seeds: list[int], scenarios: list[str]
+            ) -> AirframeRun:
+    """One airframe's :class:`AirframeRun` from the graph's results."""
+    per_seed: list[dict] = [{} for _ in seeds]
+    cov: list[dict] = [{} for _ in seeds]
+    vert: list[dict] = [{} for _ in seeds]
+    low: list[dict] = [{} for _ in seeds]
+    trims: dict = {}
+    for i, seed in enumerate(seeds):
+        for sc in scenarios:
+            r = results[("eval", airframe, seed, sc)]
+            for part, sink in (("rows", per_seed), ("coverage", cov), ("vertical", vert),
+                               ("low_wind", low)):
+                for row, v in r[part].items():
+                    sink[i].setdefault(row, {})[sc] = v
+            for row, t in r["trims"].items():
+                trims.setdefault(row, {}).setdefault(sc, []).append(t)
+    cals = [results[("baselines", airframe, seed)] for seed in seeds]
+    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals)
+
+
 # -- main ----------------------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -684,6 +982,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="short calibration sweep and shorter outdoor flights (a test)")
     ap.add_argument("--jobs", type=int, default=2, help="parallel workers")
     ap.add_argument("--work", help="working directory (kept; default a temporary one)")
+    ap.add_argument("--airframes", default=",".join(AIRFRAMES),
+                    help=f"comma-separated subset of {','.join(AIRFRAMES)} (default all; "
+                         "reported in that order)")
     ap.add_argument("--scenarios", help="comma-separated subset of the validation scenarios")
     ap.add_argument("--no-patterns", action="store_true",
                     help="skip the calibrations without a tunnel (pattern rows; --quick "
@@ -705,6 +1006,15 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(scenarios) - set(VALIDATION)
     if unknown:
         ap.error(f"unknown scenarios {sorted(unknown)}; choose from {VALIDATION}")
+    wanted = [a for a in args.airframes.split(",") if a]
+    if not wanted or set(wanted) - set(AIRFRAMES):
+        ap.error(f"unknown airframes {sorted(set(wanted) - set(AIRFRAMES))}; choose from "
+                 f"{','.join(AIRFRAMES)}")
+    airframes = [a for a in AIRFRAMES if a in wanted]
+    from windd.cli import single_blas_thread
+
+    single_blas_thread()
+    started = time.perf_counter()
     tmp = None
     if args.work:
         work = Path(args.work)
@@ -715,114 +1025,54 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(args.seeds))
     cal = CALIBRATION_QUICK if args.quick else CALIBRATION
     sel = Selection(window_s=30.0)  # one point per steady hold, as the paper (289 points)
-
-    def sim_dir(seed: int, sc: str) -> Path:
-        return work / f"seed{seed}" / sc
-
-    # 1. fly everything (subprocesses; longest first)
-    from windd.sim.scenarios import SCENARIOS
-
     skip = args.no_patterns or args.quick  # the patterns are 35-min flights: not in a test
     patterns = sorted({sc for scs, _, _ in PATTERN_ROWS.values() for sc in scs}) if not skip \
         else []
-    tasks = [(seed, sc) for seed in seeds for sc in (*cal, *patterns, *scenarios)]
-    dur = {sc: (QUICK_DURATION_S.get(sc) if args.quick else None) for _, sc in tasks}
-    tasks.sort(key=lambda t: -(dur[t[1]] or SCENARIOS[t[1]].duration_s))
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        list(pool.map(lambda t: simulate(t[1], t[0] + SIM_SEED_OFFSET.get(t[1], 0),
-                                         sim_dir(*t), dur[t[1]]), tasks))
+    graph = build_graph(work, airframes, seeds, cal, patterns, scenarios, args.quick, sel)
+    results = graph.run(args.jobs)
+    slow = sorted(graph.timings.items(), key=lambda kv: kv[1][0] - kv[1][1])[:8]
+    print("slowest jobs (wall s): " + ", ".join(f"{'/'.join(map(str, k))} {b - a:.0f}"
+                                                 for k, (a, b) in slow), file=sys.stderr)
 
-    # 2. calibrate per seed, 3. evaluate per (seed, scenario)
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        cal_f = {seed: pool.submit(calibrate, VEHICLE, [sim_dir(seed, sc) for sc in cal],
-                                   work / f"seed{seed}" / "model.npz", sel) for seed in seeds}
-        pat_f = {(seed, row): pool.submit(calibrate_pattern, VEHICLE,
-                                          [sim_dir(seed, sc) for sc in scs], truth,
-                                          work / f"seed{seed}" / f"model-{pattern_key(row)}.npz")
-                 for seed in seeds for row, (scs, truth, _) in PATTERN_ROWS.items()
-                 if set(scs) <= set(patterns)}
-        cals = {seed: f.result() for seed, f in cal_f.items()}
-        extra = {seed: {row: f.result() for (s2, row), f in pat_f.items() if s2 == seed}
-                 for seed in seeds}
-        ev_f = {(seed, sc): pool.submit(evaluate, VEHICLE, work / f"seed{seed}" / "model.npz",
-                                        cals[seed]["maps"], sc, sim_dir(seed, sc),
-                                        work / f"seed{seed}" / f"eval-{sc}", extra[seed])
-                for seed in seeds for sc in scenarios}
-        per_seed: list[dict] = [{} for _ in seeds]
-        for (seed, sc), f in ev_f.items():
-            for method, res in f.result().items():
-                per_seed[seed].setdefault(method, {})[sc] = res
-
-    agg = aggregate(per_seed)
-    baselines = [map_from_dict(m).name for m in cals[seeds[0]]["maps"]]
-    trimmed = [r for r in agg if r.endswith(TRIM)]
-    methods = [*WINDD_ROWS, *(r for r in (LEVELS_CV_ROW, *PATTERN_ROWS) if r in agg),
-               *baselines,
-               *(r for r in trimmed if r.startswith("windd")),
-               *(r for r in trimmed if not r.startswith("windd"))]
-    print(f"windd accuracy benchmark: {len(seeds)} seed(s), "
-          f"{'quick' if args.quick else 'full'}; calibration {', '.join(cal)}; "
-          f"windd path: {cals[seeds[0]]['windd_path']}; mean ± SD over seeds\n")
-    print(render(agg, methods, scenarios))
-    beats = comparisons(agg, baselines, scenarios)
-    losses = sorted(f"{k} vs {b}" for k, v in beats.items() for b, ok in v.items() if not ok)
-    n_won = sum(all(v.values()) for v in beats.values())
-    beyond = losses_beyond_noise(per_seed, beats, COMPARED_ROW)
-    print(f"\n{COMPARED_ROW} beats every baseline on {n_won} of {len(beats)} RMSE figures"
-          + (f"; loses: {', '.join(losses)}" if losses else "")
-          + (f" (beyond one standard error of the paired per-seed difference: "
-             f"{', '.join(beyond) or 'none'})" if losses else ""))
-    losses_by_row = {row: sorted(f"{k} vs {b}" for k, v in
-                                 comparisons(agg, baselines, scenarios, row).items()
-                                 for b, ok in v.items() if not ok)
-                     for row in (*WINDD_ROWS, LEVELS_CV_ROW) if row in agg}
-    for row, lo in losses_by_row.items():
-        if row != COMPARED_ROW:
-            print(f"({row}: loses {len(lo)})")
-    trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
-    beats_t = comparisons(agg, [b + TRIM for b in baselines], trim_sc, COMPARED_ROW + TRIM)
-    losses_t = sorted(f"{k} vs {b}" for k, v in beats_t.items() for b, ok in v.items() if not ok)
-    beyond_t = losses_beyond_noise(per_seed, beats_t, COMPARED_ROW + TRIM)
-    if beats_t:
-        print(f"with the still-air trim ({', '.join(trim_sc)}; every method trimmed): "
-              f"{COMPARED_ROW + TRIM} beats every trimmed baseline on "
-              f"{sum(all(v.values()) for v in beats_t.values())} of {len(beats_t)} RMSE figures"
-              + (f"; loses: {', '.join(losses_t)}" if losses_t else "")
-              + (f" (beyond one standard error: {', '.join(beyond_t) or 'none'})"
-                 if losses_t else ""))
-    ratios = pattern_ratios(agg, scenarios, per_seed) if patterns else {}
-    ratios_t = pattern_ratios(agg, trim_sc, per_seed, TRIM) if patterns else {}
-    for rs, ref_row in ((ratios, REFERENCE_ROW), (ratios_t, REFERENCE_ROW + TRIM)):
-        for row, r in rs.items():
-            floor = (f"; beyond it only within one standard error over the seeds: "
-                     f"{', '.join(r['noise_floor'])}" if r["noise_floor"] else "")
-            print(f"{row}: worst ratio to {ref_row} {r['worst_ratio']:.2f} ({r['worst']}), "
-                  f"allowed {r['allowed']:.2f}{floor}: "
-                  f"{'within' if r['within'] else 'NOT within'}")
-    deploy = deployment_ratios(ratios, ratios_t, trim_sc)
-    for row, r in deploy.items():
-        print(f"{row}, trimmed where the flight starts in still air: worst ratio "
-              f"{r['worst_ratio']:.2f} ({r['worst']}), allowed {r['allowed']:.2f}: "
-              f"{'within' if r['within'] else 'NOT within'}")
+    runs = {af: collect(results, af, seeds, scenarios) for af in airframes}
+    summaries, extras, texts = {}, {}, []
+    for af, run in runs.items():
+        summaries[af], lines = summarize(run, scenarios, bool(patterns))
+        extras[af] = offset_and_sigma(run, scenarios)
+        texts.append(f"=== airframe {af} ({VEHICLES[af].relative_to(ROOT)}): {len(seeds)} "
+                     f"seed(s), {'quick' if args.quick else 'full'}; calibration "
+                     f"{', '.join(cal)}; mean ± SD over seeds ===\n\n"
+                     + render_airframe(run, scenarios, lines, extras[af]))
+    print("windd accuracy benchmark: airframes " + ", ".join(airframes) + "\n")
+    print("\n\n".join(texts))
     fig8: dict = {}
     if not (args.quick or args.no_fig8):
         import bench_fig8
 
         fig8 = bench_fig8.run(seeds=min(len(seeds), 3), jobs=args.jobs, work=work / "fig8")
         print(bench_fig8.render(fig8["results"]))
+    first = airframes[0]
+    per_af = {k: {af: extras[af][k] for af in airframes} for k in (
+        *COVERAGE_KEYS, "offset_learning_ratio", "offset_learning_worst",
+        "offset_learning_gain", "offset_learning_gain_vector")}
+    elapsed = time.perf_counter() - started
+    print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({
         **{k: v for k, v in fig8.items() if k.startswith("fig8_")},
         "seeds": seeds, "quick": args.quick, "scenarios": scenarios, "calibration": list(cal),
-        "windd_path": cals[seeds[0]]["windd_path"],
-        "training_points": [cals[s]["points"] for s in seeds],
-        "baseline_fits": {s: cals[s]["maps"] for s in seeds},
-        "results": agg, "paper": PAPER, "windd_beats_baselines": beats,
-        "windd_losses": losses, "windd_losses_beyond_noise": beyond,
-        "windd_losses_by_row": losses_by_row,
-        "pattern_ratios": ratios,
-        "windd_beats_baselines_trimmed": beats_t, "windd_losses_trimmed": losses_t,
-        "windd_losses_trimmed_beyond_noise": beyond_t,
-        "pattern_ratios_trimmed": ratios_t, "pattern_ratios_deployment": deploy,
+        "airframes": airframes, "primary_airframe": first,
+        "windd_path": "cli: windd calibrate (windd.cli.main), windd replay's function "
+                      "(windd.evaluation.replay.replay)",
+        "results": aggregate(runs[first].per_seed), "paper": PAPER,
+        **summaries[first],
+        **per_af,
+        "sigma_cover_by_row": {af: extras[af]["sigma_cover_by_row"] for af in airframes},
+        "vertical_by_row": {af: extras[af]["vertical_by_row"] for af in airframes},
+        "low_wind": {af: extras[af]["low_wind"] for af in airframes},
+        "trims": {af: extras[af]["trims"] for af in airframes},
+        "results_by_airframe": {af: aggregate(runs[af].per_seed) for af in airframes},
+        "by_airframe": summaries,
+        "elapsed_s": elapsed,
     })))
     if tmp is not None:
         tmp.cleanup()
@@ -843,4 +1093,6 @@ def _clean(o: object) -> object:
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     sys.exit(main())

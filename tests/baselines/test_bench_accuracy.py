@@ -24,26 +24,42 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> dict:
     return {"json": json.loads(lines[-1]), "text": r.stdout}
 
 
+AIRFRAMES = ("m300", "light")
+
+
 @pytest.mark.slow
 def test_quick_run_prints_every_table_and_one_json_line(quick: dict) -> None:
     text, js = quick["text"], quick["json"]
+    assert js["airframes"] == list(AIRFRAMES) and js["primary_airframe"] == "m300"
+    for af in AIRFRAMES:
+        assert f"=== airframe {af} " in text
+    assert text.index("=== airframe m300 ") < text.index("=== airframe light ")
     for title in ("Wind tunnel validation", "Outdoor hover", "Indoor figure-eight",
-                  "Indoor fast translation", "Outdoor circle", "extended free flight"):
-        assert title in text
+                  "Indoor fast translation", "Outdoor circle", "extended free flight",
+                  "σ coverage, horizontal", "σ coverage, vertical", "Offset learning",
+                  "Trims (per seed)"):
+        assert text.count(title) >= len(AIRFRAMES), title
     for row in ("windd scalar TPS", "windd vector TPS", "no lag matching", "windd hybrid TPS",
+                "windd hybrid TPS, offset learning", "windd hybrid TPS, rotation trim",
                 "quasi-static tilt", "global polynomial", "drag coefficients",
                 "proposed (paper)"):
         assert row in text
-    res = js["results"]
-    assert set(js["scenarios"]) <= set(res["windd vector TPS"])
-    tun = res["windd vector TPS"]["tunnel-validation"]
-    assert set(tun) == {"0", "1", "5", "9", "10"}
+    assert js["results"] == js["results_by_airframe"]["m300"]  # the old keys: the M300's
+    assert js["windd_losses"] == js["by_airframe"]["m300"]["windd_losses"]
+    for af in AIRFRAMES:
+        res = js["results_by_airframe"][af]
+        for row in ("windd vector TPS", "windd hybrid TPS, offset learning",
+                    "windd hybrid TPS, rotation trim"):
+            assert set(js["scenarios"]) <= set(res[row]), (af, row)
+        tun = res["windd vector TPS"]["tunnel-validation"]
+        assert set(tun) == {"0", "1", "5", "9", "10"}
     assert js["paper"]["tunnel-validation"]["proposed (paper)"]["10"] == [0.06, 3.6]
 
 
 @pytest.mark.slow
-def test_lag_matching_helps_in_dynamic_flight(quick: dict) -> None:
-    res = quick["json"]["results"]
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_lag_matching_helps_in_dynamic_flight(quick: dict, airframe: str) -> None:
+    res = quick["json"]["results_by_airframe"][airframe]
     for sc in ("indoor-figure8", "indoor-translation"):
         on = res["windd vector TPS"][sc]["speed_rmse"][0]
         off = res["windd vector TPS, no lag matching"][sc]["speed_rmse"][0]
@@ -56,12 +72,19 @@ def test_lag_matching_helps_in_dynamic_flight(quick: dict) -> None:
 # the drag slope is the wind error (issue 15). windd hybrid TPS (the compared row) loses only
 # figures the offset dominates: there the still-air trim, which removes the offset, cuts
 # windd's own error at least OFFSET_DOMINATED times — or it is a near tie (NEAR_TIE). A
-# loss anywhere else (or on a figure without a trimmed row) fails. The full benchmark
-# (tools/bench_accuracy.py --seeds 5) is the figure of record.
+# loss anywhere else (or on a figure without a trimmed row) fails, on either airframe, but
+# for KNOWN_LOSSES. The full benchmark (tools/bench_accuracy.py --seeds 5) is the figure of
+# record.
 OFFSET_DOMINATED = 2.0
 NEAR_TIE = (1.25, {"dir_rmse": 1.0, "speed_rmse": 0.05})
 """A loss within this of the baseline (ratio, then absolute slack per metric: deg, m/s) is
 a tie a one-seed quick run cannot tell apart."""
+KNOWN_LOSSES = {
+    "light": {"tunnel-validation/5/speed_rmse vs global polynomial (Yu 2024)"},
+}
+"""Losses that are not the flight's offset, measured and left open: on the light airframe,
+calibrated from the short sweep (0/2/4/6/8 m/s), windd's speed at 5 m/s (0.27 m/s; 0.20
+still-air trimmed) against the global polynomial's 0.16 m/s."""
 
 
 def _figure(results: dict, row: str, figure: str) -> float | None:
@@ -75,12 +98,14 @@ def _figure(results: dict, row: str, figure: str) -> float | None:
 
 
 @pytest.mark.slow
-def test_windd_loses_only_where_the_flights_own_offset_dominates(quick: dict) -> None:
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_windd_loses_only_where_the_flights_own_offset_dominates(quick: dict,
+                                                                 airframe: str) -> None:
     js = quick["json"]
-    losses = js["windd_losses"]
-    assert js["windd_losses_by_row"]["windd hybrid TPS"] == losses
-    res = js["results"]
-    for loss in losses:
+    losses = js["by_airframe"][airframe]["windd_losses"]
+    assert js["by_airframe"][airframe]["windd_losses_by_row"]["windd hybrid TPS"] == losses
+    res = js["results_by_airframe"][airframe]
+    for loss in sorted(set(losses) - KNOWN_LOSSES.get(airframe, set())):
         figure, baseline = loss.split(" vs ")
         untrimmed = _figure(res, "windd hybrid TPS", figure)
         trimmed = _figure(res, "windd hybrid TPS, still-air trim", figure)
@@ -93,13 +118,146 @@ def test_windd_loses_only_where_the_flights_own_offset_dominates(quick: dict) ->
 
 
 @pytest.mark.slow
-def test_hybrid_form_keeps_the_vector_speed(quick: dict) -> None:
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_hybrid_form_keeps_the_vector_speed(quick: dict, airframe: str) -> None:
     """The hybrid form's speed is the vector TPS's: only the direction changes."""
-    res = quick["json"]["results"]
+    res = quick["json"]["results_by_airframe"][airframe]
     for sc in ("outdoor-hover", "outdoor-free"):
         v = res["windd vector TPS"][sc]["vehicle"]["speed_rmse"][0]
         h = res["windd hybrid TPS"][sc]["vehicle"]["speed_rmse"][0]
         assert abs(h - v) < 0.02, sc
+
+
+COVERAGE = ("sigma_cover_1", "sigma_cover_2", "sigma_cover_v_1", "sigma_cover_v_2")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_sigma_coverage_is_a_share_per_airframe_and_scenario(quick: dict,
+                                                             airframe: str) -> None:
+    """Every scenario has σ coverage of the compared row, horizontal and vertical, each a
+    share in [0, 1] with ±2σ covering at least what ±1σ does; so has every windd row."""
+    js = quick["json"]
+    for k in COVERAGE:
+        assert set(js[k]) == set(AIRFRAMES), k
+        shares = js[k][airframe]
+        assert set(shares) == set(js["scenarios"]), k
+        assert all(v is not None and 0.0 <= v <= 1.0 for v in shares.values()), (k, shares)
+    for one, two in (COVERAGE[:2], COVERAGE[2:]):
+        for sc in js["scenarios"]:
+            assert js[one][airframe][sc] <= js[two][airframe][sc], (one, sc)
+    by_row = js["sigma_cover_by_row"][airframe]
+    for row in ("windd vector TPS", "windd hybrid TPS", "windd hybrid TPS, offset learning",
+                "windd hybrid TPS, rotation trim"):
+        for sc in js["scenarios"]:
+            cover = by_row[row][sc]
+            assert cover["n_h"][0] > 100 and cover["n_v"][0] > 100, (row, sc)
+            assert 0.0 <= cover["sigma_cover_1"][0] <= cover["sigma_cover_2"][0] <= 1.0
+    assert by_row["windd hybrid TPS"] != by_row["windd hybrid TPS, offset learning"]
+    vert = js["vertical_by_row"][airframe]
+    for row in by_row:
+        for sc in js["scenarios"]:
+            if sc in by_row[row]:
+                assert 0.0 <= vert[row][sc]["vert_rmse"][0] < 5.0, (row, sc)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> None:
+    """``offset_learning_ratio`` has every RMSE figure of the flights that start in still air
+    (direction in still air excepted), the worst is its largest, and the learning row is
+    not the untrimmed one (the vehicle file's ``offset_learning`` took effect);
+    ``offset_learning_gain`` has the outdoor hover and circle."""
+    js = quick["json"]
+    ratio = js["offset_learning_ratio"][airframe]
+    want = {f"tunnel-validation/{lv}/speed_rmse" for lv in ("0", "1", "5", "9", "10")}
+    want |= {f"tunnel-validation/{lv}/dir_rmse" for lv in ("1", "5", "9", "10")}
+    want |= {f"{sc}/{m}" for sc in ("indoor-figure8", "indoor-translation")
+             for m in ("speed_rmse", "vert_rmse")}
+    assert set(ratio) == want
+    assert all(r is not None and r > 0 for r in ratio.values())
+    worst = js["offset_learning_worst"][airframe]
+    assert worst["ratio"] == max(ratio.values()) and ratio[worst["figure"]] == worst["ratio"]
+    assert worst["within"] == (worst["ratio"] <= 1.15)
+    for key in ("offset_learning_gain", "offset_learning_gain_vector"):
+        gain = js[key][airframe]
+        assert set(gain) == {"outdoor-hover", "outdoor-circle"}, key
+        assert all(g is None or g <= 1.0 for g in gain.values()), (key, gain)
+    res = js["results_by_airframe"][airframe]
+    learning, untrimmed = res["windd hybrid TPS, offset learning"], res["windd hybrid TPS"]
+    assert learning["indoor-figure8"] != untrimmed["indoor-figure8"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_every_trim_is_reported_with_its_outcome(quick: dict, airframe: str) -> None:
+    """The rotation trim's mark on every flight, the still-air trim's on the flights that
+    start in still air: each says its kind and outcome; in still air both are accepted."""
+    trims = quick["json"]["trims"][airframe]
+    scenarios = quick["json"]["scenarios"]
+    assert set(trims["windd hybrid TPS, rotation trim"]) == set(scenarios)
+    still = ("tunnel-validation", "indoor-figure8", "indoor-translation")
+    assert set(trims["windd hybrid TPS, still-air trim"]) == set(still)
+    for row, by_sc in trims.items():
+        for sc, recs in by_sc.items():
+            for r in recs:
+                assert r["kind"] in ("rotation", "still-air"), (row, sc, r)
+                assert r["accepted"] == (r["reason"] == ""), (row, sc, r)
+                if sc in still:
+                    assert r["accepted"], (row, sc, r["reason"])
+                if "still-air trim" in row:
+                    assert r["kind"] == "still-air", (row, sc)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the validation flights turn exactly 360° and windd's "
+                   "trim needs ≥ 360° (TrimParams.rotation_min_deg): the measured heading "
+                   "range is 359.3–360.9°, so in wind the mark is taken for a still-air trim "
+                   "and refused (force not steady)")
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_rotation_trim_is_accepted_in_the_outdoor_wind(quick: dict, airframe: str) -> None:
+    trims = quick["json"]["trims"][airframe]["windd hybrid TPS, rotation trim"]
+    for sc in ("outdoor-hover", "outdoor-circle", "outdoor-free"):
+        for r in trims[sc]:
+            assert r["accepted"] and r["kind"] == "rotation", (sc, r["reason"])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="a rotation trim takes its vertical part as a still-air "
+                   "trim does (mean f_z minus the map's zero-airspeed f_z): in the free "
+                   "flight's 2.5-4.5 m/s wind that is the airspeed's own vertical force "
+                   "(-1.26 N on the M300), and the vertical wind is biased by +0.45 m/s")
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_rotation_trim_in_wind_keeps_the_vertical_wind(quick: dict, airframe: str) -> None:
+    vert = quick["json"]["vertical_by_row"][airframe]
+    for sc in ("outdoor-hover", "outdoor-circle", "outdoor-free"):
+        trimmed = vert["windd hybrid TPS, rotation trim"][sc]["vert_rmse"][0]
+        untrimmed = vert["windd hybrid TPS"][sc]["vert_rmse"][0]
+        assert trimmed <= 1.2 * untrimmed, (sc, trimmed, untrimmed)
+
+
+def test_rotation_trim_mark_holds_the_whole_opening_turn_at_rest() -> None:
+    """After windd's trim discards its settling time, what the rotation mark keeps starts
+    before the opening turn and ends with it: the commanded yaw turns 360° in it, and the
+    vehicle is commanded to stay put from the start to the mark's end."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import bench_accuracy as ba
+
+    from windd.core.trim import TrimParams
+    from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S, SCENARIOS
+
+    settle = TrimParams().settle_s
+    assert set(ba.ROTATION_TRIM_S) == set(ba.VALIDATION)
+    for sc, (a, z) in ba.ROTATION_TRIM_S.items():
+        assert a > 0 and a + settle < ROTATION_HOVER_S and z == ROTATION_END_S, sc
+        assert ba.score_from_s(sc) >= z + ba.TRIM_SETTLE_S
+        traj = SCENARIOS[sc].build(0).trajectory
+        t = np.arange(a + settle, z + 1e-9, 0.01)
+        sp = np.array([traj.setpoint(x) for x in t])
+        turned = np.degrees(np.sum(sp[:-1, 10] * np.diff(t)))
+        assert abs(abs(turned) - 360.0) < 1.0, (sc, turned)
+        for x in np.linspace(0.0, z, 60):
+            assert np.abs(traj.setpoint(x)[3:6]).max() == 0.0, (sc, x)
 
 
 def test_pattern_ratios_flag_any_figure_beyond_the_allowed_ratio() -> None:
