@@ -153,7 +153,8 @@ def render_offset(ratio: dict, worst: dict | None, gain: dict, gain_vec: dict, l
                   low_wind_m_s: float) -> str:
     """The offset rows against their references: learning / still-air trimmed per figure
     (``ratio``: {figure: r}), and the gain at low wind (``gain``, ``gain_vec``: {scenario:
-    g}; ``low``: {row: {scenario: {"speed_rmse": [m, sd], "vector_rmse": …, "n": …}}})."""
+    g}; ``low``: {row: {scenario: {"speed_rmse": m/s, "vector_rmse": …, "n": ticks,
+    "seeds": …}}}, pooled over the seeds)."""
     learning, untrimmed = rows
     body = [[fig, f"{r:.2f}", "yes" if r <= allowed else "NO"] for fig, r in ratio.items()]
     head = (f"Offset learning ({learning}) / still-air trim, per figure (allowed ≤ "
@@ -161,19 +162,23 @@ def render_offset(ratio: dict, worst: dict | None, gain: dict, gain_vec: dict, l
     if worst:
         head += f"; worst {worst['ratio']:.2f} ({worst['figure']})"
     out = [table(head, ["figure", "ratio", "within"], body or [["—", "—", "—"]])]
+    def v(row: str, sc: str, k: str) -> str:
+        x = get(low, row, sc, k)
+        return pfmt(x) if isinstance(x, int | float) else "—"
+
     body = []
     for sc in gain:
-        body.append([sc, fmt(get(low, untrimmed, sc, "speed_rmse")),
-                     fmt(get(low, learning, sc, "speed_rmse")), pfmt(gain[sc]),
-                     fmt(get(low, untrimmed, sc, "vector_rmse")),
-                     fmt(get(low, learning, sc, "vector_rmse")), pfmt(gain_vec.get(sc)),
-                     fmt(get(low, learning, sc, "n"), 0)])
-    out.append(table(f"Offset learning at true wind ≤ {low_wind_m_s:g} m/s: RMSE (m/s) "
-                     f"untrimmed → learning, gain 1 − learning/untrimmed (wanted ≥ "
-                     f"{wanted_gain:.2f})",
+        body.append([sc, v(untrimmed, sc, "speed_rmse"), v(learning, sc, "speed_rmse"),
+                     pfmt(gain[sc]), v(untrimmed, sc, "vector_rmse"),
+                     v(learning, sc, "vector_rmse"), pfmt(gain_vec.get(sc)),
+                     str(get(low, learning, sc, "n") or 0),
+                     str(get(low, learning, sc, "seeds") or 0)])
+    out.append(table(f"Offset learning at true wind ≤ {low_wind_m_s:g} m/s (the ticks of every "
+                     f"seed pooled): RMSE (m/s) untrimmed → learning, gain 1 − learning / "
+                     f"untrimmed (wanted ≥ {wanted_gain:.2f})",
                      ["scenario", "speed untrimmed", "speed learning", "gain",
-                      "vector untrimmed", "vector learning", "gain", "ticks"],
-                     body or [["—"] * 8]))
+                      "vector untrimmed", "vector learning", "gain", "ticks", "seeds"],
+                     body or [["—"] * 9]))
     return "\n\n".join(out)
 
 

@@ -841,7 +841,7 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
     windd row, the offset-learning ratios and gains, the low-wind errors behind them."""
     agg = aggregate(run.per_seed)
     cov = aggregate(run.coverage)
-    low = aggregate(run.low_wind)
+    low = offset_figures.pool(run.low_wind)
     trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
     ratios = offset_figures.learning_ratios(agg.get(OFFSET_LEARNING_ROW, {}),
                                             agg.get(COMPARED_ROW + TRIM, {}), trim_sc,

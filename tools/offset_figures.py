@@ -5,8 +5,9 @@
   criterion is ≤ :data:`ALLOWED_RATIO` on every figure.
 * :func:`low_wind_metrics`: a row's error on the ticks where the true horizontal wind at
   the vehicle is ≤ :data:`LOW_WIND_M_S` (speed RMSE as the tables' "vehicle v RMSE", and
-  the RMSE of the horizontal wind vector), for :func:`learning_gains`:
-  1 − learning / untrimmed per scenario (criterion ≥ :data:`WANTED_GAIN`).
+  the RMSE of the horizontal wind vector); :func:`pool` pools those ticks over the seeds
+  (a seed's flight may have few or none); :func:`learning_gains`: 1 − learning /
+  untrimmed per scenario (criterion ≥ :data:`WANTED_GAIN`).
 """
 
 from __future__ import annotations
@@ -40,6 +41,28 @@ def low_wind_metrics(wind: np.ndarray, truth: np.ndarray, mask: np.ndarray,
     ds = np.hypot(wind[m, 0], wind[m, 1]) - ts[m]
     return {"speed_rmse": float(np.sqrt(np.mean(ds**2))),
             "vector_rmse": float(np.sqrt(np.mean((e**2).sum(axis=1)))), "n": int(m.sum())}
+
+
+def pool(per_seed: list[dict]) -> dict:
+    """{row: {scenario: {"speed_rmse", "vector_rmse": RMSE over every seed's low-wind
+    ticks, "n": their number, "seeds": how many seeds had any}}} from the per-seed
+    :func:`low_wind_metrics` ({row: {scenario: …}} per seed)."""
+    acc: dict = {}
+    for seed in per_seed:
+        for row, by_sc in seed.items():
+            for sc, m in by_sc.items():
+                a = acc.setdefault(row, {}).setdefault(sc, {"speed": 0.0, "vector": 0.0,
+                                                             "n": 0, "seeds": 0})
+                n = int(m.get("n") or 0)
+                if n:
+                    a["speed"] += n * float(m["speed_rmse"]) ** 2
+                    a["vector"] += n * float(m["vector_rmse"]) ** 2
+                    a["n"] += n
+                    a["seeds"] += 1
+    return {row: {sc: {"speed_rmse": math.sqrt(a["speed"] / a["n"]) if a["n"] else math.nan,
+                       "vector_rmse": math.sqrt(a["vector"] / a["n"]) if a["n"] else math.nan,
+                       "n": a["n"], "seeds": a["seeds"]}
+                  for sc, a in by_sc.items()} for row, by_sc in acc.items()}
 
 
 def _mean(x: object) -> float:
@@ -81,12 +104,11 @@ def worst(ratios: dict[str, float], allowed: float = ALLOWED_RATIO) -> dict | No
 def learning_gains(low: dict, learning_row: str, untrimmed_row: str, metric: str,
                    scenarios: tuple[str, ...] = GAIN_SCENARIOS) -> dict[str, float]:
     """{scenario: 1 − learning / untrimmed} of ``metric`` in ``low`` ({row: {scenario:
-    {metric: [mean, sd]}}}, from :func:`low_wind_metrics` aggregated over the seeds);
-    NaN where either is missing."""
+    {metric: RMSE}}}, :func:`pool`); NaN where either is missing."""
     out = {}
     for sc in scenarios:
-        a = _mean(low.get(learning_row, {}).get(sc, {}).get(metric))
-        b = _mean(low.get(untrimmed_row, {}).get(sc, {}).get(metric))
+        a = float(low.get(learning_row, {}).get(sc, {}).get(metric, math.nan))
+        b = float(low.get(untrimmed_row, {}).get(sc, {}).get(metric, math.nan))
         if sc in low.get(learning_row, {}) or sc in low.get(untrimmed_row, {}):
             out[sc] = 1.0 - a / b if math.isfinite(a) and math.isfinite(b) and b > 0 \
                 else math.nan
