@@ -82,9 +82,10 @@ a tie a one-seed quick run cannot tell apart."""
 KNOWN_LOSSES = {
     "light": {"tunnel-validation/5/speed_rmse vs global polynomial (Yu 2024)"},
 }
-"""Losses that are not the flight's offset, measured and left open: on the light airframe,
-calibrated from the short sweep (0/2/4/6/8 m/s), windd's speed at 5 m/s (0.27 m/s; 0.20
-still-air trimmed) against the global polynomial's 0.16 m/s."""
+"""Losses that are not the flight's offset, measured and left open: on the light airframe
+windd's speed in the tunnel at 5 m/s, 0.27 m/s (0.20 still-air trimmed) against the global
+polynomial's 0.16 m/s when calibrated from the short sweep (0/2/4/6/8 m/s); 0.28 (0.25)
+against 0.19 from the full sweep, which has a 5 m/s level (one seed)."""
 
 
 def _figure(results: dict, row: str, figure: str) -> float | None:
