@@ -10,6 +10,7 @@ import re
 import signal
 import statistics
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -58,8 +59,12 @@ def die_with_parent(sig: int = signal.SIGTERM) -> None:
     """In a child process: have the kernel send it ``sig`` when its parent exits (Linux
     ``prctl(PR_SET_PDEATHSIG)``; a no-op elsewhere), so a benchmark's workers never outlive
     it. Use as a ``ProcessPoolExecutor`` initializer."""
+    if not sys.platform.startswith("linux"):
+        return
     with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(sig), 0, 0, 0)
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(sig), 0, 0, 0)
+    if os.getppid() == 1:  # the parent died before the request took effect
+        os._exit(1)
 
 
 class Children:

@@ -37,8 +37,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_common import die_with_parent
 from fig8_reference import Reference, Vehicle
-from pool_guard import worker_dies_with_parent
 
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.cli import single_blas_thread
@@ -153,7 +153,7 @@ def _rmse(err: np.ndarray) -> float:
 
 def case(airframe: str, seed: int, work: str, quick: bool = False) -> dict:
     """Every figure of one airframe and seed (flights already flown)."""
-    worker_dies_with_parent()
+    die_with_parent()
     controllers = QUICK_CONTROLLERS if quick else CONTROLLERS
     cal_ctrl = controllers[:2] if quick else CAL_CONTROLLERS
     w = Path(work)
@@ -304,7 +304,7 @@ def run(seeds: int, jobs: int, work: Path, airframes: tuple[str, ...] | list[str
     controllers = QUICK_CONTROLLERS if quick else CONTROLLERS
     flights = [(af, s, sp, c, str(flight_dir(work, af, s, sp, c)))
                for af in airframes for s in seed_list for sp in SPEEDS for c in controllers]
-    with ProcessPoolExecutor(jobs, initializer=worker_dies_with_parent) as pool:
+    with ProcessPoolExecutor(jobs, initializer=die_with_parent) as pool:
         list(pool.map(fly, flights, chunksize=4))
         futs = {(af, s): pool.submit(case, af, s, str(work), quick)
                 for af in airframes for s in seed_list}
