@@ -216,10 +216,6 @@ def test_every_trim_is_reported_with_its_outcome(quick: dict, airframe: str) -> 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the validation flights turn exactly 360° and windd's "
-                   "trim needs ≥ 360° (TrimParams.rotation_min_deg): the measured heading "
-                   "range is 359.3–360.9°, so in wind the mark is taken for a still-air trim "
-                   "and refused (force not steady)")
 @pytest.mark.parametrize("airframe", AIRFRAMES)
 def test_rotation_trim_is_accepted_in_the_outdoor_wind(quick: dict, airframe: str) -> None:
     trims = quick["json"]["trims"][airframe]["windd hybrid TPS, rotation trim"]
@@ -229,10 +225,6 @@ def test_rotation_trim_is_accepted_in_the_outdoor_wind(quick: dict, airframe: st
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="a rotation trim takes its vertical part as a still-air "
-                   "trim does (mean f_z minus the map's zero-airspeed f_z): in the free "
-                   "flight's 2.5-4.5 m/s wind that is the airspeed's own vertical force "
-                   "(-1.26 N on the M300), and the vertical wind is biased by +0.45 m/s")
 @pytest.mark.parametrize("airframe", AIRFRAMES)
 def test_rotation_trim_in_wind_keeps_the_vertical_wind(quick: dict, airframe: str) -> None:
     vert = quick["json"]["vertical_by_row"][airframe]

@@ -96,6 +96,9 @@ def test_a_360_degree_turn_in_wind_measures_the_offset_a_still_air_trim_cannot(m
     assert np.abs(np.array(r.wind_n) - wind[:2]).max() < 0.15
     assert max(r.sd_n) < 0.05
     assert est.offset_state().b == pytest.approx(r.trim_n[:2])
+    # in 2.9 m/s the mean vertical force holds the airspeed's own: z is left untrimmed
+    assert not r.vertical_trimmed and r.trim_n[2] == 0.0 and math.isnan(r.sd_n[2])
+    assert math.isfinite(est.step(b.row(len(b) - 1)).sigma_v)
     # a still-air trim of the same hover would read the wind as offset: it refuses
     still = TrimCollector(TrimParams(rotation_min_deg=3600))
     e2 = WindEstimator(synthetic.params(), model)
@@ -115,3 +118,23 @@ def test_a_trim_is_kept_through_resets_and_cleared_on_request(model) -> None:
     assert est.offset_state().b == pytest.approx((0.2, -0.1))
     est.clear_offset()
     assert est.offset_state().b == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(("wind", "vertical"), [((2.5, -1.5, 0.0), False),
+                                                ((0.4, 0.3, 0.0), True)])
+def test_one_full_turn_is_a_rotation_trim_and_z_is_trimmed_only_in_light_wind(
+        model, wind, vertical) -> None:
+    """An operator's one full turn (its measured heading range a little under 360°) is a
+    rotation trim; its vertical part is measured only when the wind it found is light."""
+    # the mark keeps the last 34 s (after 3 s unmarked and 3 s of settling): 357° of turn
+    b = _turning_hover(np.array(wind), (0.04, -0.03), 40.0, 357.0 * 40.0 / 34.0)
+    est = WindEstimator(synthetic.params(), model)
+    for i in range(len(b)):
+        if i == 150:
+            est.trim_start(int(b.time_us[i]))
+        est.step(b.row(i))
+    r = est.trim_finish(int(b.time_us[-1]) + 20_000)
+    assert r.accepted and r.kind == "rotation", r.reason
+    assert 300 < r.heading_range_deg < 360
+    assert r.vertical_trimmed is vertical and r.as_dict()["vertical_trimmed"] is vertical
+    assert math.isfinite(r.sd_n[2]) is vertical

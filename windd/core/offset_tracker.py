@@ -66,7 +66,8 @@ class OffsetTracker:
         ``sd_n`` (x, y[, z]); kept through later resets, reboots included."""
         self._b0, self._sd0 = (float(b_n[0]), float(b_n[1])), (float(sd_n[0]), float(sd_n[1]))
         self._bz0 = float(b_n[2])
-        self._sdz0 = float(sd_n[2]) if len(sd_n) > 2 else None
+        # a trim that did not measure z (NaN) leaves its σ to the prior
+        self._sdz0 = float(sd_n[2]) if len(sd_n) > 2 and math.isfinite(sd_n[2]) else None
         self.filter.reset(self._b0, self._sd0)
         self.bz = self._bz0
 

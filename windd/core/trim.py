@@ -42,10 +42,17 @@ class TrimParams:
     """Largest |trim| per axis (x, y in the map frame; z) that is applied."""
     settle_s: float = 3.0
     """Discarded at the start of the mark (the observer settling after the last move)."""
-    rotation_min_deg: float = 360.0
-    """Heading turned within the mark from which it is a rotation trim."""
+    rotation_min_deg: float = 330.0
+    """Heading turned within the mark from which it is a rotation trim. Below a full turn on
+    purpose: an operator's "full turn" measures 355–365°, and 330° already separates a
+    constant wind from a body-fixed offset well (the fit's covariance says how well)."""
     rotation_min_s: float = 20.0
     """Shortest rotation trim (s, after settling): slower turns average the turbulence."""
+    rotation_vertical_max_wind_m_s: float = 1.0
+    """A rotation trim sets the vertical offset only when the wind it found is below this
+    (m/s). In more wind the mean vertical force holds the airspeed's own vertical force
+    (about −1.3 N at 3.5 m/s on an M300), which no turn separates from an offset, so the
+    vertical offset is left at zero (``vertical_trimmed`` False)."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +62,8 @@ class TrimResult:
     force; ``reason`` (empty when accepted); ``samples`` used; ``force_sd_n`` (3,);
     ``kind`` "still-air" or "rotation"; ``sd_n`` (3,) 1-σ of the trim (x, y, z); ``wind_n``
     (2,) the wind during a rotation trim (NED m/s; NaN for still air);
-    ``heading_range_deg`` turned during the mark."""
+    ``heading_range_deg`` turned during the mark; ``vertical_trimmed`` whether ``trim_n[2]``
+    was measured (False for a rotation trim in wind: left at zero)."""
 
     accepted: bool
     trim_n: tuple[float, float, float]
@@ -67,13 +75,15 @@ class TrimResult:
     sd_n: tuple[float, ...] = (math.nan, math.nan, math.nan)
     wind_n: tuple[float, float] = (math.nan, math.nan)
     heading_range_deg: float = 0.0
+    vertical_trimmed: bool = True
 
     def as_dict(self) -> dict:
         """For a structured log line and trims.json."""
         return {"accepted": self.accepted, "kind": self.kind, "trim_n": list(self.trim_n),
                 "sd_n": [_num(x) for x in self.sd_n], "measured_n": list(self.measured_n),
                 "wind_n": [_num(x) for x in self.wind_n],
-                "heading_range_deg": self.heading_range_deg, "reason": self.reason,
+                "heading_range_deg": self.heading_range_deg,
+                "vertical_trimmed": self.vertical_trimmed, "reason": self.reason,
                 "samples": self.samples, "force_sd_n": list(self.force_sd_n)}
 
 
@@ -175,6 +185,7 @@ class TrimCollector:
                           f"(limit {p.max_speed_m_s:g})")
         zero = zero_airspeed_force(model)
         wind = (math.nan, math.nan)
+        vertical = True
         if rotation:
             if len(self._m) < 8:
                 return refuse(f"a rotation trim needs the offset filter's readings; got "
@@ -183,10 +194,11 @@ class TrimCollector:
             r = solve_rotation(np.stack([x.rows for x in m]), np.stack([x.y for x in m]),
                                np.stack([x.jac for x in m]), np.array([x.yaw for x in m]),
                                float(np.median([x.meas_sd_m_s for x in m])))
-            trim = np.array([r.b[0], r.b[1], mean[2] - zero[2]])
+            vertical = math.hypot(*r.wind) < p.rotation_vertical_max_wind_m_s
             n_eff = max(len(f) * dt_s / 0.5, 1.0)  # force samples ~0.5 s apart independent
+            trim = np.array([r.b[0], r.b[1], mean[2] - zero[2] if vertical else 0.0])
             sd_xy = (math.sqrt(r.cov[0, 0]), math.sqrt(r.cov[1, 1]),
-                     sd[2] / math.sqrt(n_eff))
+                     sd[2] / math.sqrt(n_eff) if vertical else math.nan)
             wind = r.wind
         else:
             if max(sd) > p.max_force_sd_n:
@@ -202,4 +214,5 @@ class TrimCollector:
                           + " beyond the bound " + ", ".join(f"±{p.bound_n[k]:g}" for k in over)
                           + " N: the airframe or its sensors changed; recalibrate")
         return TrimResult(True, tuple(float(x) for x in trim), mean, "", len(f),  # type: ignore[arg-type]
-                          sd, kind, sd_xy, wind, turned)  # type: ignore[arg-type]
+                          sd, kind, sd_xy, wind, turned,  # type: ignore[arg-type]
+                          vertical_trimmed=not rotation or vertical)

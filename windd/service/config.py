@@ -144,7 +144,7 @@ class BiasTrimConfig:
     bound_n: tuple[float, float, float] = field(default=(1.0, 1.0, 2.5),
                                                  metadata={"gt": 0, "max": 20})
     """Largest |trim| per axis (x, y map frame; z) applied; beyond it: recalibrate."""
-    rotation_min_deg: float = field(default=360.0, metadata={"min": 90, "max": 3600})
+    rotation_min_deg: float = field(default=330.0, metadata={"min": 90, "max": 3600})
     """Heading turned within a mark from which it is a rotation trim (any steady wind)."""
     rotation_min_s: float = field(default=20.0, metadata={"min": 5, "max": 600})
     """Shortest rotation trim (after ``settle_s``)."""
