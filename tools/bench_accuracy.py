@@ -102,9 +102,9 @@ from windd.config import VehicleConfig, load_vehicle
 from windd.core.telemetry import SampleBatch, TelemetryLog
 from windd.core.trim import TrimParams
 from windd.evaluation.replay import replay
-from windd.evaluation.run import align_log, read_vehicle_log
 from windd.evaluation.trim_replay import TrimMark
 from windd.model_file import load_model
+from windd.pipeline.run import align_log, read_vehicle_log
 from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -45,8 +45,8 @@ from windd.cli import single_blas_thread
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.estimator import WindEstimator
 from windd.evaluation.metrics import horizontal_coverage
-from windd.evaluation.run import align_log, read_vehicle_log
-from windd.evaluation.truth import load_truth
+from windd.pipeline.run import align_log, read_vehicle_log
+from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
 from windd.sim.scenarios import FAN_PREROLL_S, FAN_SPEEDS_MPS, FIG8_S
 

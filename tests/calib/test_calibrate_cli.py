@@ -11,8 +11,8 @@ from tests.evaluation import synth
 from windd.cli import main
 from windd.config import load_vehicle
 from windd.core.estimator import WindEstimator
-from windd.evaluation.run import align_log, read_vehicle_log
 from windd.model_file import load_model, save_model
+from windd.pipeline.run import align_log, read_vehicle_log
 
 
 @pytest.fixture(scope="module")

@@ -26,8 +26,8 @@ from tests.evaluation.synth import VEHICLE
 from windd.calib.dataset import prepare_log
 from windd.cli import main
 from windd.config import load_vehicle
-from windd.evaluation.run import estimate
 from windd.model_file import load_model
+from windd.pipeline.run import estimate
 from windd.sim.scenarios import ROTATION_END_S
 
 

@@ -12,8 +12,8 @@ import pytest
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.config import load_vehicle
 from windd.core.estimator import EstimateFlag, WindEstimator
-from windd.evaluation.run import align_log, read_vehicle_log
-from windd.evaluation.truth import load_truth
+from windd.pipeline.run import align_log, read_vehicle_log
+from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
 
 ROOT = Path(__file__).resolve().parents[2]

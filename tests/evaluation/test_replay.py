@@ -11,10 +11,10 @@ from windd import synthetic
 from windd.cli import main
 from windd.core.telemetry import TelemetryLog
 from windd.evaluation.replay import CSV_COLUMNS, replay, write_outputs
-from windd.evaluation.run import stream_log
-from windd.evaluation.truth import load_truth
 from windd.evaluation.variants import VariantContext, available_variants, make_variants
 from windd.model_file import save_model
+from windd.pipeline.run import stream_log
+from windd.pipeline.truth import load_truth
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from windd.evaluation.errors import EX_DATAERR, TruthError
-from windd.evaluation.truth import load_truth
+from windd.pipeline.errors import EX_DATAERR, TruthError
+from windd.pipeline.truth import load_truth
 
 
 def _write(path, text):

@@ -12,9 +12,9 @@ from tests.service.harness import MODEL, VEHICLE
 from windd.config import load_vehicle
 from windd.core.estimator import WindEstimator
 from windd.core.telemetry import SampleBatch, SampleFlag
-from windd.evaluation.run import align_log, read_vehicle_log
-from windd.evaluation.truth import load_truth
 from windd.model_file import load_model
+from windd.pipeline.run import align_log, read_vehicle_log
+from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
 from windd.sim.vehicle import SimVehicle
 

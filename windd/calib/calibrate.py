@@ -46,8 +46,8 @@ from windd.core.wind_model import (
     drag_crossover_force,
     warp_force,
 )
-from windd.evaluation.errors import NoSteadySegmentsError
-from windd.evaluation.truth import Truth
+from windd.pipeline.errors import NoSteadySegmentsError
+from windd.pipeline.truth import Truth
 
 MIN_POINTS = 10
 """Fewest points a fit accepts (the model needs at least 10)."""

@@ -22,8 +22,8 @@ from windd.config import VehicleConfig
 from windd.core import frames
 from windd.core.estimator import EstimateBatch, EstimateFlag, EstimatorParams, WindEstimator
 from windd.core.telemetry import SampleBatch
-from windd.evaluation.run import align_log, estimate, read_vehicle_log
-from windd.evaluation.truth import Truth, load_truth
+from windd.pipeline.run import align_log, estimate, read_vehicle_log
+from windd.pipeline.truth import Truth, load_truth
 
 TRUTH_COVER_MIN = 0.5
 """A truth covering less than this share of a log's usable ticks is refused (another time
@@ -118,7 +118,7 @@ def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: Vehicl
     """Read, align, observe and segment one calibration log, with forces in ``frame``.
 
     Raises ``FileNotFoundError``, :class:`windd.logs.LogReadError` or
-    :class:`~windd.evaluation.errors.TruthError` (truth covering less than
+    :class:`~windd.pipeline.errors.TruthError` (truth covering less than
     :data:`TRUTH_COVER_MIN` of the log).
     """
     p = p or SegmentParams()

@@ -40,7 +40,7 @@ import numpy as np
 
 from windd.core import frames
 from windd.core.tps import DEFAULT_LAMBDAS, TpsMap, choose_smoothing
-from windd.evaluation.errors import InputDataError
+from windd.pipeline.errors import InputDataError
 
 UNKNOWN_STEADY = "unknown-steady"
 MOVING_M_S = 0.5

@@ -24,7 +24,7 @@ import math
 import sys
 import warnings
 
-from windd.evaluation.errors import EX_DATAERR, EX_NOINPUT, InputDataError
+from windd.pipeline.errors import EX_DATAERR, EX_NOINPUT, InputDataError
 
 EX_USAGE = 2
 

@@ -30,7 +30,7 @@ import json
 import sys
 from pathlib import Path
 
-from windd.evaluation.errors import EX_DATAERR, EX_NOINPUT, InputDataError
+from windd.pipeline.errors import EX_DATAERR, EX_NOINPUT, InputDataError
 
 EX_USAGE = 2
 
@@ -92,9 +92,9 @@ def run(args: argparse.Namespace) -> int:
     from windd.config import load_vehicle
     from windd.evaluation.progress import Progress
     from windd.evaluation.replay import replay, write_outputs
-    from windd.evaluation.truth import load_truth
     from windd.logs import LogReadError
     from windd.model_file import load_model
+    from windd.pipeline.truth import load_truth
 
     vpath, mpath = resolve_inputs(args)
     vehicle = load_vehicle(vpath)

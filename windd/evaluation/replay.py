@@ -29,14 +29,14 @@ from windd.core.estimator import EstimateBatch, WindEstimator
 from windd.core.frames import direction_from_deg_batch
 from windd.core.telemetry import SampleBatch, TelemetryLog
 from windd.core.wind_model import WindModel
-from windd.evaluation.errors import TruthError
 from windd.evaluation.invalid import invalid_summary, invalid_warning, rejection_note
 from windd.evaluation.metrics import metrics_by_level, wind_metrics
 from windd.evaluation.progress import Progress
-from windd.evaluation.run import align_log, read_vehicle_log_detailed
 from windd.evaluation.trim_replay import TrimMark, estimate_with_trims
-from windd.evaluation.truth import Truth
 from windd.evaluation.variants import EstimatorVariant
+from windd.pipeline.errors import TruthError
+from windd.pipeline.run import align_log, read_vehicle_log_detailed
+from windd.pipeline.truth import Truth
 
 if TYPE_CHECKING:
     from windd.core.trim import TrimParams

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from windd.evaluation.errors import TruthError
+from windd.pipeline.errors import TruthError
 
 STILL = "still"
 COLUMNS = ("time_s", "wind_n", "wind_e", "wind_d")
