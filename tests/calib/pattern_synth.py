@@ -8,9 +8,9 @@ import numpy as np
 
 from tests.evaluation.synth import noisy
 from windd import synthetic
-from windd.calib.pattern import PatternSpec, plan_pattern
 from windd.core.telemetry import SampleBatch
 from windd.mission.items import Home, pattern_items
+from windd.mission.pattern import PatternSpec, plan_pattern
 from windd.sim.mission import mission_builder
 
 HOME = Home(47.397742, 8.545594, 488.0)

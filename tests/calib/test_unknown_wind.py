@@ -8,7 +8,6 @@ import pytest
 
 from tests.calib.pattern_synth import SMALL, pattern_flight
 from tests.evaluation.synth import VEHICLE, write_log, write_truth
-from windd.calib.pattern import PatternSpec
 from windd.calib.unknown_wind import (
     TURBULENT_CV_M_S,
     IdentifiabilityError,
@@ -18,6 +17,7 @@ from windd.calib.unknown_wind import (
     turbulence_warning,
 )
 from windd.cli import main
+from windd.mission.pattern import PatternSpec
 from windd.model_file import load_model
 
 WIND = np.array([2.8, -2.2, 0.0])  # 3.6 m/s towards the south-east... of north: NE-ish
@@ -27,8 +27,8 @@ def _points(spec: PatternSpec, wind, rng_seed=0):
     """Per leg/hover of the pattern: mean force in C from the synthetic drag law, ground
     velocity, yaw — what the segment averages would give — with small force noise."""
     from windd import synthetic
-    from windd.calib.pattern import plan_pattern
     from windd.core import frames
+    from windd.mission.pattern import plan_pattern
 
     rng = np.random.default_rng(rng_seed)
     f, vel, yaw = [], [], []

@@ -69,7 +69,7 @@ def test_scenarios_fly_the_plan(flown) -> None:
 
 
 def test_fast_pass_flies_only_the_fast_legs_without_climbs() -> None:
-    from windd.calib.pattern import plan_pattern
+    from windd.mission.pattern import plan_pattern
     from windd.sim.scenarios import FAST_PASS
 
     legs = plan_pattern(FAST_PASS).legs

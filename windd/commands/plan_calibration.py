@@ -91,8 +91,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from windd.calib.pattern import PatternSpec, plan_pattern
     from windd.mission.items import pattern_items
+    from windd.mission.pattern import PatternSpec, plan_pattern
     from windd.mission.qgc_plan import plan_json, write_plan
     from windd.mission.wpl import wpl_text
 

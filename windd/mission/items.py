@@ -3,7 +3,7 @@
 A :class:`MissionItem` is one MISSION_ITEM(_INT) as a ground station stores it: command
 (MAV_CMD), frame (MAV_FRAME), param1..4, x/y/z (latitude, longitude in degrees and altitude
 in m for global frames) and autocontinue. :func:`pattern_items` writes a
-:class:`~windd.calib.pattern.Pattern` as: NAV_TAKEOFF; for each leg DO_CHANGE_SPEED when the
+:class:`~windd.mission.pattern.Pattern` as: NAV_TAKEOFF; for each leg DO_CHANGE_SPEED when the
 speed changes (param1 = 1 ground speed, 2 climb speed, 3 descent speed; param2 m/s; param3
 −1 = throttle unchanged), for ArduPilot a CONDITION_YAW (param1 yaw deg, param2 deg/s,
 param3 direction 0, param4 0 = absolute) — for PX4 the yaw goes into NAV_WAYPOINT param4 —
@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from windd.calib.pattern import Pattern
+from windd.mission.pattern import Pattern
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from windd.calib.pattern import PatternSpec, plan_pattern
 from windd.mission.items import Home, MissionItem, pattern_items
+from windd.mission.pattern import PatternSpec, plan_pattern
 from windd.sim.mission import mission_builder
 from windd.sim.seeding import FlightKey
 from windd.sim.trajectories import Builder, Trajectory

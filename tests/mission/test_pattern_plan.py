@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from windd.calib.pattern import PatternSpec, plan_pattern
 from windd.cli import main
 from windd.mission.items import (
     MAV_CMD_CONDITION_YAW,
@@ -16,6 +15,7 @@ from windd.mission.items import (
     Home,
     pattern_items,
 )
+from windd.mission.pattern import PatternSpec, plan_pattern
 from windd.mission.qgc_plan import plan_json, read_plan, write_plan
 from windd.mission.wpl import read_wpl, wpl_text
 from windd.sim.mission import mission_builder

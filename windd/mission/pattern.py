@@ -1,4 +1,4 @@
-"""The calibration flight pattern without a wind tunnel (issue 8), as geometry.
+"""The calibration flight pattern without a wind tunnel, as geometry.
 
 Straight legs through the centre of a box, on every ``course_step_deg`` of course (out and
 back on the same line), at each speed of a ladder; then climbs and descents at each
@@ -18,8 +18,9 @@ airframe (fixed in the body) from the wind (fixed in NED); the opposite legs tel
 vehicle's own airspeed from the wind (see :mod:`windd.calib.unknown_wind`).
 
 Positions are local NED metres relative to the home point (x north, y east, z down); the
-pattern is pure geometry and timing (no I/O). :mod:`windd.mission` turns it into MAVLink
-mission items and QGroundControl files; :mod:`windd.sim.mission` flies those items.
+pattern is pure geometry and timing (no I/O). :mod:`windd.mission.items` turns it into
+MAVLink mission items, :mod:`windd.mission.qgc_plan` and :mod:`windd.mission.wpl` into ground
+station files; :mod:`windd.sim.mission` flies those items.
 """
 
 from __future__ import annotations
