@@ -287,7 +287,9 @@ class Flight:
     log: TelemetryLog | None = None
 
 
-def _csv(path: Path) -> tuple[list[str], np.ndarray]:
+def read_csv_table(path: Path) -> tuple[list[str], np.ndarray]:
+    """A simulator CSV (truth.csv, anemometer.csv): the header's column names and the rows
+    as an (M, columns) float array."""
     with path.open() as fh:
         head = fh.readline().strip().split(",")
     return head, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
@@ -298,13 +300,13 @@ def load_flight(vehicle: VehicleConfig, d: Path) -> Flight:
     its tick rate), with the true wind at the vehicle on the ticks."""
     log = read_vehicle_log(d / "flight.tlog", vehicle)
     batch = align_log(log, vehicle.filter.rate_hz)
-    head, tr = _csv(d / "truth.csv")
+    head, tr = read_csv_table(d / "truth.csv")
     t_s = np.asarray(batch.time_us) / 1e6
     cols = [head.index(c) for c in ("wind_n", "wind_e", "wind_d")]
     wind = interp_rows(tr[:, 0], tr[:, cols], t_s)
     anemo = None
     if (d / "anemometer.csv").exists():
-        ah, an = _csv(d / "anemometer.csv")
+        ah, an = read_csv_table(d / "anemometer.csv")
         anemo = an[:, [0, ah.index("wind_n"), ah.index("wind_e")]]
     return Flight(batch, t_s, wind, anemo, log)
 

@@ -48,8 +48,8 @@ from bench_accuracy import (
     TRIM_WINDOWS_S,
     TUNNEL_LEVELS,
     VEHICLE,
-    _csv,
     load_flight,
+    read_csv_table,
     score,
     simulate,
 )
@@ -72,7 +72,7 @@ ROWS = ("tunnel-calibrated", "pattern, found wind", "pattern, true mean wind",
 
 def leg_truth(truth_csv: Path, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per segment (P): the true mean wind (P, 2) and true mean airspeed A_r (P, 2), NED m/s."""
-    head, tr = _csv(truth_csv)
+    head, tr = read_csv_table(truth_csv)
     t = tr[:, 0]
     cols = [head.index(c) for c in ("wind_n", "wind_e", "ar_n", "ar_e")]
     out = np.array([tr[(t >= a) & (t <= b)][:, cols].mean(axis=0) for a, b in zip(t0, t1,
