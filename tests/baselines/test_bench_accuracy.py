@@ -246,7 +246,6 @@ def test_rotation_trim_mark_holds_the_whole_opening_turn_at_rest() -> None:
     """After windd's trim discards its settling time, what the rotation mark keeps starts
     before the opening turn and ends with it: the commanded yaw turns 360° in it, and the
     vehicle is commanded to stay put from the start to the mark's end."""
-    sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
     from windd.core.trim import TrimParams
@@ -267,7 +266,6 @@ def test_rotation_trim_mark_holds_the_whole_opening_turn_at_rest() -> None:
 
 
 def test_pattern_ratios_flag_any_figure_beyond_the_allowed_ratio() -> None:
-    sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
     ref = {"outdoor-hover": {"vehicle": {"speed_rmse": [0.20, 0.01], "dir_rmse": [4.0, 1]}},
@@ -286,7 +284,6 @@ def test_pattern_ratios_flag_any_figure_beyond_the_allowed_ratio() -> None:
 
 
 def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error() -> None:
-    sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
     still, *_ = list(ba.PATTERN_ROWS)
@@ -311,7 +308,6 @@ def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error(
 
 
 def test_a_loss_is_beyond_noise_only_when_the_paired_difference_is_consistent() -> None:
-    sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
     row, poly, drag = ba.COMPARED_ROW, "global polynomial (Yu 2024)", "drag coefficients"
@@ -331,7 +327,6 @@ def test_a_loss_is_beyond_noise_only_when_the_paired_difference_is_consistent() 
 
 
 def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_still_air() -> None:
-    sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
     still, *_ = list(ba.PATTERN_ROWS)
@@ -356,7 +351,6 @@ def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_stil
 def test_every_trim_window_lies_in_the_flights_still_air_start() -> None:
     """The trimmed rows' marks are still-air hovers in the simulated flights: no mean wind
     and no commanded motion from the start to the mark's end."""
-    sys.path.insert(0, str(ROOT / "tools"))
     import bench_accuracy as ba
 
     from windd.sim.scenarios import SCENARIOS

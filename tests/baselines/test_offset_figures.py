@@ -1,14 +1,9 @@
 """tools/offset_figures.py: the offset rows' ratios and low-wind gains."""
 
 import math
-import sys
-from pathlib import Path
-
-import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 
 import bench_accuracy as ba
+import numpy as np
 import offset_figures as of
 
 

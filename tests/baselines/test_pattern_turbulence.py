@@ -1,13 +1,9 @@
 """tools/pattern_turbulence.py: the per-leg truth it compares against, and its refusal to run
 without a benchmark directory."""
 
-import sys
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-
 import pattern_turbulence as pt
 
 

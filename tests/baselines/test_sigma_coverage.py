@@ -1,12 +1,6 @@
 """tools/sigma_coverage.py: what an honest σ covers, per definition."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-
 import sigma_coverage as sc
 
 RNG = np.random.default_rng(7)

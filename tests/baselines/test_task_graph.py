@@ -2,13 +2,8 @@
 the run."""
 
 import os
-import sys
-from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-
 from task_graph import Graph
 
 

@@ -3,7 +3,6 @@ polynomial holds its edge value beyond its calibrated force (flagged, σ doubled
 extrapolating to tens of m/s, so no valid vertical estimate comes from an extrapolated
 polynomial."""
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +16,6 @@ from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tools"))
 
 
 @pytest.fixture(scope="module")
