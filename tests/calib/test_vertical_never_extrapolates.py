@@ -3,7 +3,6 @@ polynomial holds its edge value beyond its calibrated force (flagged, σ doubled
 extrapolating to tens of m/s, so no valid vertical estimate comes from an extrapolated
 polynomial."""
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,12 +11,11 @@ import pytest
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.config import load_vehicle
 from windd.core.estimator import EstimateFlag, WindEstimator
-from windd.evaluation.run import align_log, read_vehicle_log
-from windd.evaluation.truth import load_truth
+from windd.pipeline.run import align_log, read_vehicle_log
+from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tools"))
 
 
 @pytest.fixture(scope="module")
