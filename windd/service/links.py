@@ -1,4 +1,4 @@
-"""MAVLink endpoints on the event loop: the autopilot link and the ground-station outputs.
+"""A pymavlink connection on the event loop: the autopilot link, or a UDP ground-station output.
 
 Reads never block: the pymavlink connection's file descriptor is watched with
 ``loop.add_reader`` and drained with non-blocking reads, the bytes parsed by the connection's
@@ -17,6 +17,9 @@ counts the rest as ``foreign_frames`` — a flood or a spoofer on another addres
 reaches the estimator nor receives the daemon's requests and estimates. The vehicle's
 address moves only when its HEARTBEATs come from another one after ``silence_timeout_s``
 without one from the old (an autopilot or router restarted on a new port).
+
+The ground-station TCP server is :class:`windd.service.tcp_output.TcpServerOutput`, the
+daemon's identity :class:`windd.service.identity.Identity` (both importable from here).
 """
 
 from __future__ import annotations
@@ -28,13 +31,11 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from windd.mavlink.dialect import connect, dialect
+from windd.mavlink.dialect import connect
 from windd.service.endpoint_url import EndpointUrl
-
-COMPANION_COMPONENT = 191
-"""MAV_COMP_ID_ONBOARD_COMPUTER."""
-TCP_CLIENT_BUFFER_LIMIT = 64 * 1024
-"""A ground-station TCP client whose unsent backlog exceeds this (bytes) is dropped."""
+from windd.service.identity import COMPANION_COMPONENT, Identity, now_us
+from windd.service.retry import Backoff, wait_or_stop
+from windd.service.tcp_output import TCP_CLIENT_BUFFER_LIMIT, TcpServerOutput
 
 OnMessages = Callable[[list[Any], int], None]
 """Callback: (pymavlink messages, local arrival time µs)."""
@@ -47,52 +48,6 @@ READ_SIZE = 65536
 _UDP = ("udpin", "udpout")
 UDP_SENDERS_KEPT = 8
 """A ``udpin`` link writes to at most this many recent senders before the vehicle is known."""
-
-
-def now_us() -> int:
-    """Local monotonic time, µs (the event loop's clock)."""
-    return time.monotonic_ns() // 1000
-
-
-class Identity:
-    """Who the daemon speaks as: the vehicle's system id and component 191."""
-
-    def __init__(self, system_id: int | None) -> None:
-        self.system_id = system_id
-        self.configured = system_id is not None
-        self._links: list[Any] = []
-
-    def attach(self, mav: Any) -> None:
-        mav.srcSystem = self.system_id or 1
-        mav.srcComponent = COMPANION_COMPONENT
-        self._links.append(mav)
-
-    def detach(self, mav: Any) -> None:
-        with contextlib.suppress(ValueError):
-            self._links.remove(mav)
-
-    def learn(self, system_id: int) -> bool:
-        """Adopt the vehicle's id (unless configured); True if it changed."""
-        if self.configured or system_id == self.system_id:
-            return False
-        self.system_id = system_id
-        for mav in self._links:
-            mav.srcSystem = system_id
-        return True
-
-
-class _Backoff:
-    def __init__(self, lo: float, hi: float) -> None:
-        self.lo, self.hi = lo, hi
-        self.delay = lo
-
-    def next(self) -> float:
-        d = self.delay
-        self.delay = min(self.delay * 2.0, self.hi)
-        return d
-
-    def reset(self) -> None:
-        self.delay = self.lo
 
 
 class PymavlinkLink:
@@ -111,7 +66,7 @@ class PymavlinkLink:
         self.signing = signing
         """A :class:`windd.service.signing.Signing`, or None (unsigned link)."""
         self.on_messages = on_messages
-        self.backoff = _Backoff(reconnect_min_s, reconnect_max_s)
+        self.backoff = Backoff(reconnect_min_s, reconnect_max_s)
         self.silence_timeout_s = silence_timeout_s
         self.conn: Any = None
         self.counters: Counter[str] = Counter()
@@ -163,7 +118,7 @@ class PymavlinkLink:
                     self.log.warning("link_down", link=self.name, url=str(self.ep),
                                      error=str(exc), attempts=self._attempts,
                                      retry_in_s=round(delay, 2))
-                await _wait(stop, delay)
+                await wait_or_stop(stop, delay)
                 continue
             self._attach(conn, loop)
             if self._down_since is not None:
@@ -189,7 +144,7 @@ class PymavlinkLink:
                 self._down_since = time.monotonic()
                 self._last_down_log = self._down_since
                 self.log.warning("link_lost", link=self.name, url=str(self.ep))
-                await _wait(stop, self.backoff.next())
+                await wait_or_stop(stop, self.backoff.next())
 
     async def _watch_silence(self) -> None:
         assert self.silence_timeout_s is not None and self._closed is not None
@@ -373,92 +328,5 @@ class PymavlinkLink:
         return True
 
 
-class TcpServerOutput:
-    """A ground-station TCP server: every connected client gets every message.
-
-    Input from clients is read and discarded (ground-station endpoints are output-only).
-    """
-
-    def __init__(self, name: str, ep: EndpointUrl, identity: Identity, log: Any) -> None:
-        self.name, self.ep, self.identity, self.log = name, ep, identity, log
-        self.mav = dialect().MAVLink(None)
-        identity.attach(self.mav)
-        self.clients: set[asyncio.StreamWriter] = set()
-        self.counters: Counter[str] = Counter()
-        self.server: asyncio.Server | None = None
-        self.bound: tuple[str, int] | None = None
-
-    @property
-    def up(self) -> bool:
-        return self.server is not None
-
-    async def run(self, stop: asyncio.Event) -> None:
-        backoff = _Backoff(0.5, 10.0)
-        while not stop.is_set() and self.server is None:
-            try:
-                self.server = await asyncio.start_server(self._client, self.ep.host,
-                                                         self.ep.port)
-            except OSError as exc:
-                self.counters["open_failures"] += 1
-                delay = backoff.next()
-                self.log.warning("link_down", link=self.name, url=str(self.ep),
-                                 error=str(exc), retry_in_s=delay)
-                await _wait(stop, delay)
-        if self.server is None:
-            return
-        self.bound = self.server.sockets[0].getsockname()[:2]
-        self.log.info("listening", link=self.name, url=str(self.ep), port=self.bound[1])
-        await stop.wait()
-
-    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter
-                      ) -> None:
-        peer = writer.get_extra_info("peername")
-        self.clients.add(writer)
-        self.counters["clients_connected"] += 1
-        self.log.info("gcs_client_connected", link=self.name, peer=str(peer))
-        try:
-            while True:
-                data = await reader.read(4096)
-                if not data:
-                    break
-                self.counters["rx_bytes_discarded"] += len(data)
-        except (ConnectionError, OSError):
-            pass
-        finally:
-            self.clients.discard(writer)
-            with contextlib.suppress(Exception):
-                writer.close()
-            self.log.info("gcs_client_gone", link=self.name, peer=str(peer))
-
-    def send(self, msg: Any) -> bool:
-        if not self.clients:
-            self.counters["tx_no_client"] += 1
-            return False
-        try:
-            buf = msg.pack(self.mav)
-        except Exception:  # a value the wire cannot carry: count it, never stop the tick
-            self.counters["tx_errors"] += 1
-            return False
-        self.mav.seq = (self.mav.seq + 1) & 0xFF
-        for w in list(self.clients):
-            if w.transport.is_closing() or (
-                    w.transport.get_write_buffer_size() > TCP_CLIENT_BUFFER_LIMIT):
-                self.counters["clients_dropped"] += 1
-                self.clients.discard(w)
-                w.close()
-                continue
-            w.write(buf)
-        self.counters["tx_msgs"] += 1
-        return True
-
-    def close(self) -> None:
-        for w in list(self.clients):
-            w.close()
-        self.clients.clear()
-        if self.server is not None:
-            self.server.close()
-
-
-async def _wait(stop: asyncio.Event, seconds: float) -> None:
-    with contextlib.suppress(TimeoutError):
-        await asyncio.wait_for(stop.wait(), seconds)
+__all__ = ["COMPANION_COMPONENT", "TCP_CLIENT_BUFFER_LIMIT", "Identity", "OnMessages",
+           "PymavlinkLink", "TcpServerOutput", "now_us"]
