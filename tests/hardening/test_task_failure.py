@@ -75,6 +75,6 @@ def test_serve_returns_70_when_a_task_fails(tmp_path):
             await asyncio.sleep(0.2)
             raise RuntimeError("heartbeat task bug")
 
-        daemon._heartbeats = lambda stop: boom()
+        daemon.output.heartbeats = lambda stop: boom()
 
     assert asyncio.run(serve(cfg, on_started=sabotage)) == 70

@@ -52,7 +52,7 @@ def test_trim_marked_hover_is_applied_and_reverted(tmp_path, capsys):
                 d.identity.system_id, 191, cfg.bias_trim.command, 0, 1, 0, 0, 0, 0, 0, 0)
             msg._header = type("H", (), {"srcSystem": 255, "srcComponent": 190})()
             assert dt.loop is not None
-            dt.loop.call_soon_threadsafe(d._command_in, msg)
+            dt.loop.call_soon_threadsafe(d.feed, [msg], time.monotonic_ns() // 1000)
             assert wait_for(lambda: d.trim.marking, 5)
             assert d.counters["commands_received"] == 1
             reply = asyncio.run(request(sock, "status"))

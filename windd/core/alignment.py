@@ -113,6 +113,20 @@ class TickAligner:
             return
         setattr(self, slot, m)
 
+    def nonfinite_state(self) -> list[tuple[str, tuple[float, ...]]]:
+        """The parts of the state holding a NaN or ±Inf, as (name, values): the IMU sum and
+        mean, the latest attitude, velocity and thrust. Empty when all is finite."""
+        parts: list[tuple[str, tuple[float, ...]]] = [("imu sum", tuple(self._imu_sum))]
+        if self._imu_mean is not None:
+            parts.append(("imu mean", self._imu_mean))
+        if self._att is not None:
+            parts.append(("attitude", self._att.q))
+        if self._vel is not None:
+            parts.append(("velocity", self._vel.vel_n))
+        if self._thr is not None:
+            parts.append(("thrust", tuple(self._thr.values)))
+        return [(n, v) for n, v in parts if not all(math.isfinite(x) for x in v)]
+
     def tick(self, t_us: int) -> Sample:
         """The sample at tick time ``t_us``; consumes the IMU samples pushed since the last tick."""
         if self._imu_n:

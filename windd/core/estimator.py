@@ -140,6 +140,16 @@ class WindEstimator:
         self._pending_reset = False
         self._reboot = False
 
+    def nonfinite_state(self) -> list[tuple[str, tuple[float, ...]]]:
+        """The parts of the streaming state holding a NaN or ±Inf, as (name, values): the
+        observers (force, velocity, load), the body-frame channels and the dynamic filter.
+        Empty when all is finite."""
+        parts = (("observer", self._obs.y), ("velocity observer", self._vobs.y),
+                 ("load observer", self._lobs.y), ("body-frame channels", self._chf.y),
+                 ("dynamic filter", self._y))
+        return [(n, tuple(v)) for n, v in parts
+                if v is not None and not all(math.isfinite(x) for x in v)]
+
     # -- the force offset ----------------------------------------------------------------
     def set_offset(self, b_n: tuple[float, float, float],
                    sd_n: tuple[float, float] = (0.02, 0.02)) -> None:

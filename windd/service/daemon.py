@@ -20,6 +20,13 @@ WIND_COV with NaN fields: a number is only ever sent in the tick that computed i
 Tasks run in an :class:`asyncio.TaskGroup`: a task that fails stops the daemon, logged
 with its traceback, and :meth:`Daemon.run` returns 70 (EX_SOFTWARE) so systemd restarts
 it. Signal handlers only set the stop event; everything closes within a second.
+
+Parts, composed by :class:`Daemon`: the input path (:mod:`windd.service.inputs`), the tick
+and its outputs (:mod:`windd.service.output`), operator commands and the bias-trim
+COMMAND_LONG (:mod:`windd.service.commands`), the stream-request protocol
+(:mod:`windd.service.stream_requests`) and message signing (:mod:`windd.service.signing`).
+Tests and tools drive a daemon that is built but not started through
+:meth:`Daemon.feed` (frames in at a local time) and :meth:`Daemon.tick` (one tick).
 """
 
 from __future__ import annotations
@@ -28,11 +35,11 @@ import asyncio
 import contextlib
 import gc
 import math
-import os
 import signal
 import time
 import traceback
 from collections import Counter, deque
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,50 +48,37 @@ import numpy as np
 
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.alignment import TickAligner
-from windd.core.estimator import Estimate, EstimateFlag, WindEstimator
-from windd.core.telemetry import SampleFlag
-from windd.mavlink.decode import TIME_AHEAD_START_US, TIME_AHEAD_US, MavlinkDecoder
+from windd.core.estimator import Estimate, WindEstimator
+from windd.mavlink.decode import MavlinkDecoder
 from windd.mavlink.dialect import MAV_CMD_EXTERNAL_WIND_ESTIMATE, dialect, loaded_from
-from windd.mavlink.wind_messages import encode_external_wind_estimate, encode_wind, encode_wind_cov
 from windd.model_file import load_model
-from windd.schema import ConfigError
 from windd.service.clock import AutopilotClock
+from windd.service.commands import Commands
 from windd.service.config import DaemonConfig, ticks_per_output
 from windd.service.control import ControlServer
-from windd.service.links import (
-    COMPANION_COMPONENT,
-    Identity,
-    PymavlinkLink,
-    TcpServerOutput,
-    now_us,
-)
+from windd.service.identity import Identity, now_us
+from windd.service.inputs import AutopilotInput
+from windd.service.links import PymavlinkLink
 from windd.service.logsetup import get_logger
+from windd.service.output import TickOutput
 from windd.service.rejections import CHECK_S, RejectionMonitor
 from windd.service.sdnotify import Notifier
-from windd.service.signing import SAVE_INTERVAL_S, Signing, load_key
-from windd.service.stream_requests import StreamRequests
+from windd.service.signing import from_config as signing_from_config
+from windd.service.signing import keep_saved
+from windd.service.stream_requests import (
+    LINK_ALIVE_US,
+    StreamRequests,
+    interval_request,
+    stream_plan,
+)
+from windd.service.tcp_output import TcpServerOutput
 from windd.service.ticker import PhaseLock, Ticker
 from windd.service.vehicle_lock import VehicleLock
 
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_REQUEST_MESSAGE = 512
-MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_AUTOPILOT_INVALID = 8
-MAV_STATE_ACTIVE = 4
-MAV_AUTOPILOT_PX4 = 12
 EX_SOFTWARE = 70
-MSG_ID = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SERVO_OUTPUT_RAW": 36,
-          "HIGHRES_IMU": 105, "ESC_STATUS": 291, "ESC_TELEMETRY_1_TO_4": 11030,
-          "ESC_TELEMETRY_5_TO_8": 11031, "ESC_TELEMETRY_9_TO_12": 11032}
-NAN3 = (math.nan, math.nan, math.nan)
 TIME_JUMP_CONFIRM = 3
 """Agreeing messages (at least; of two streams, over decode.REBOOT_CONFIRM_US, none of the
 old time base between them) that make a step back a new time base (a reboot)."""
-UINT64_MAX = (1 << 64) - 1
-LINK_ALIVE_US = 2_000_000
-"""Stream requests are sent only while the autopilot link delivered something this
-recently (µs): a silent link cannot tell which stream is missing."""
-_WARMING_UP, _RESET = int(EstimateFlag.WARMING_UP), int(EstimateFlag.RESET)
 
 
 @dataclass
@@ -131,11 +125,15 @@ class Daemon:
         """Frames refused by signing, per (sending system id, "bad signature"|"unsigned")."""
         self.notifier = notifier or Notifier()
         ap = cfg.autopilot
-        self.signing = self._signing()
+        self.signing = signing_from_config(ap.signing, cfg.resolve, cfg.source)
+        self.inputs = AutopilotInput(self)
+        self.output = TickOutput(self)
+        self.commands = Commands(self)
+        self._parser: Any = None
         self.autopilot = PymavlinkLink(
             "autopilot", ap.endpoint(), self.identity, self.log, self._autopilot_messages,
             ap.reconnect_min_s, ap.reconnect_max_s, ap.silence_timeout_s,
-            signing=self.signing, on_up=self._autopilot_up)
+            signing=self.signing, on_up=self.inputs.link_up)
         self.outputs: list[Any] = []
         for i, ep in enumerate(cfg.gcs_endpoints()):
             name = f"gcs{i}"
@@ -143,7 +141,7 @@ class Daemon:
                 self.outputs.append(TcpServerOutput(name, ep, self.identity, self.log))
             else:
                 self.outputs.append(PymavlinkLink(name, ep, self.identity, self.log, None))
-        self.ticker = Ticker(self.rate_hz, self._tick)
+        self.ticker = Ticker(self.rate_hz, self.output.tick)
         self.phase = PhaseLock(self.ticker.period)
         self.out_every = ticks_per_output(self.rate_hz, cfg.output.wind_cov_hz,
                                           "output.wind_cov_hz", cfg.source)
@@ -161,361 +159,80 @@ class Daemon:
                                            cfg.logging.rejection_warn_interval_s)
         self.latest = LatestEstimate()
         self.latency_ms: deque[float] = deque(maxlen=3000)
-        self.alt_m = math.nan
-        self._last_input_us: int | None = None
-        self._last_stamp: int | None = None
-        self._reboots_seen = 0
+        """Local time (ms) from the last input's arrival to a valid WIND_COV going out."""
         self.failure: BaseException | None = None
         """The exception of the task that stopped the daemon, if one did."""
         self._stop: asyncio.Event | None = None
-        self._last_wd = 0.0
-        self._state = "none"
-        """"valid", "warming_up" (stepping on fresh inputs), "invalid": logged on change."""
         self.started = time.monotonic()
         self.trim: Any = None  # a windd.service.trim.TrimController when enabled
         if cfg.bias_trim.enabled and model is not None:
             from windd.service.trim import TrimController
 
             self.trim = TrimController(self.estimator, cfg.bias_trim.params(),
-                                       self._trim_event)
+                                       self.commands.trim_event)
         self.control: ControlServer | None = None
         if cfg.control_socket:
             path = cfg.resolve(cfg.control_socket)
             assert path is not None
             self.control = ControlServer(path, self.command, self.log)
 
-    def _signing(self) -> Signing | None:
-        sc = self.cfg.autopilot.signing
-        if sc is None:
-            return None
-        key_path = self.cfg.resolve(sc.key_file)
-        assert key_path is not None
-        try:
-            key = load_key(key_path)
-        except ConfigError as exc:  # name the config key and file as well as the key file
-            raise ConfigError("autopilot.signing.key_file", exc.expected, str(key_path),
-                              self.cfg.source) from None
-        if sc.timestamp_file:
-            ts = self.cfg.resolve(sc.timestamp_file)
-        elif os.environ.get("STATE_DIRECTORY"):
-            ts = Path(os.environ["STATE_DIRECTORY"].split(":")[0]) / "signing.timestamp"
-        else:
-            ts = key_path.with_name(key_path.name + ".timestamp")
-        assert ts is not None
-        return Signing(key, ts, sc.allow_unsigned, sc.link_id)
+    # ------------------------------------------------------------------ public seam
+    def feed(self, frames: Iterable[Any], t_us: int) -> None:
+        """Frames from the autopilot received at local monotonic time ``t_us`` (µs), as the
+        autopilot link delivers them: pymavlink messages, or raw bytes parsed here as the
+        link parses them (robust parsing; a parser error counted as ``parse_errors``).
+        An exception of the input path propagates (on the live link it stops the daemon)."""
+        msgs: list[Any] = []
+        for fr in frames:
+            if isinstance(fr, bytes | bytearray | memoryview):
+                if self._parser is None:
+                    self._parser = dialect().MAVLink(None)
+                    self._parser.robust_parsing = True
+                try:
+                    msgs.extend(self._parser.parse_buffer(bytes(fr)) or [])
+                except Exception:  # as the link: counted, never escapes
+                    self.counters["parse_errors"] += 1
+            else:
+                msgs.append(fr)
+        if msgs:
+            self.inputs.messages(msgs, t_us)
 
-    async def _save_signing(self, stop: asyncio.Event) -> None:
-        assert self.signing is not None
-        while not stop.is_set():
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(stop.wait(), SAVE_INTERVAL_S)
-            try:
-                self.signing.save()
-            except OSError as exc:
-                self.counters["signing_save_errors"] += 1
-                self.log.warning("signing_timestamp_not_saved", error=str(exc),
-                                 file=str(self.signing.timestamp_file))
+    def tick(self, t: float, woke_s: float | None = None) -> None:
+        """Run one estimator tick due at loop time ``t`` (s; monotonic, the ticker's clock)
+        and send its outputs; ``woke_s``: when it actually ran (default ``t``)."""
+        self.output.tick(t, t if woke_s is None else woke_s)
 
-    # ------------------------------------------------------------------ inputs
+    def command(self, cmd: str) -> dict[str, Any]:
+        """One operator command (control socket or MAVLink): ``{"ok", "text", ...}``
+        (:mod:`windd.service.commands`)."""
+        return self.commands.command(cmd)
+
+    def start_requests(self, why: str) -> None:
+        """Ask for every input stream afresh (vehicle found, reboot), when configured to."""
+        if self.cfg.streams.request:
+            self.streams.restart(why)
+
+    # ------------------------------------------------------------------ link callbacks
     def _autopilot_messages(self, msgs: list[Any], t_us: int) -> None:
         """The link's callback: a failure in the input path stops the daemon (exit 70)
         rather than being logged by the event loop and repeated for every message."""
         try:
-            self._on_autopilot(msgs, t_us)
+            self.inputs.messages(msgs, t_us)
         except Exception as exc:
             self.fail("autopilot_input", exc)
-
-    def _on_autopilot(self, msgs: list[Any], t_us: int) -> None:
-        dec, al, clock = self.decoder, self.aligner, self.clock
-        got_input = False
-        now_ap = clock.to_autopilot(t_us)
-        dec.horizon_us = None if now_ap is None else now_ap + (
-            TIME_AHEAD_US if clock.settled else TIME_AHEAD_START_US)
-        dec.now_local_us = t_us
-        for m in msgs:
-            mtype = m.get_type()
-            if mtype == "HEARTBEAT":
-                self._heartbeat_in(m)
-                continue
-            if mtype == "COMMAND_ACK":
-                self._ack_in(m)
-                continue
-            if mtype == "COMMAND_LONG":
-                self._command_in(m)
-                continue
-            if mtype == "BAD_DATA" and self.signing is not None:
-                self._signing_rejection(m)
-            if self.identity.system_id is None:
-                self.counters["rx_before_heartbeat"] += 1
-                continue
-            if mtype == "GLOBAL_POSITION_INT" and m.get_srcSystem() == self.identity.system_id:
-                self.alt_m = m.alt / 1000.0
-            inp = dec.decode(m)
-            if dec.stats.reboots != self._reboots_seen:
-                self._reboots_seen = dec.stats.reboots
-                self._on_reboot()
-            cs = dec.clock_sample
-            if cs is not None:
-                clock.observe(t_us, cs[1], cs[0])
-            if inp is None:
-                continue
-            al.push(inp)
-            got_input = True
-        if got_input:
-            self._last_input_us = t_us
-            if self.ticker.start is not None:
-                self.phase.arrival(t_us / 1e6, self.ticker.start)
-
-    def _autopilot_up(self) -> None:
-        """Link (re)opened: ask for a HEARTBEAT now rather than wait up to its 1 s period
-        (a restarted daemon estimates sooner). Broadcast while the vehicle is unknown."""
-        if self.identity.system_id is not None:
-            return
-        msg = dialect().MAVLink_command_long_message(0, 0, MAV_CMD_REQUEST_MESSAGE, 0, 0.0,
-                                                    0, 0, 0, 0, 0, 0)
-        self.autopilot.send(msg)
-        self.counters["heartbeat_requests_sent"] += 1
-
-    def _heartbeat_in(self, m: Any) -> None:
-        sysid, compid = m.get_srcSystem(), m.get_srcComponent()
-        verdict = self.lock.offer(sysid, compid, m.type, m.autopilot)
-        if verdict == "same":
-            self.autopilot.vehicle_heartbeat()
-        elif verdict == "locked":
-            lk = self.lock.locked
-            assert lk is not None
-            self.identity.learn(lk.system_id)
-            self.decoder.system_id = lk.system_id
-            self.decoder.component_id = lk.component_id
-            self.target_component = lk.component_id
-            self.autopilot_type = lk.autopilot
-            self.autopilot.vehicle_heartbeat()
-            self.log.info("vehicle_locked", system_id=lk.system_id, component_id=lk.component_id,
-                          autopilot=lk.autopilot, mav_type=lk.mav_type, why=self.lock.why())
-            self._start_requests("vehicle_found")
-        elif verdict == "other":
-            self.counters["other_vehicle_heartbeats"] += 1
-            if self.lock.ignored.get(str(sysid)) == 1:
-                self.log.warning("other_vehicle_ignored", system_id=sysid, component_id=compid,
-                                 mav_type=m.type, autopilot=m.autopilot,
-                                 serving=self.identity.system_id)
-
-    def _signing_rejection(self, m: Any) -> None:
-        """Count a frame the signing refused by its sender and why (BAD_DATA "Invalid
-        signature": its header says the system id and whether it was signed)."""
-        if getattr(m, "reason", "") != "Invalid signature":
-            return
-        data = bytes(m.data)
-        if len(data) >= 10 and data[0] == 0xFD:
-            sysid, why = data[5], "bad signature" if data[2] & 1 else "unsigned"
-        elif len(data) >= 6 and data[0] == 0xFE:
-            sysid, why = data[3], "unsigned"
-        else:
-            return
-        self.signing_rejected[(sysid, why)] += 1
-
-    def _on_reboot(self) -> None:
-        self.counters["autopilot_reboots"] += 1
-        self.clock.reset()
-        self._last_stamp = None  # the one place the stamps may step back
-        self.log.warning("autopilot_reboot", reboots=self.counters["autopilot_reboots"])
-        self._start_requests("reboot")
-
-    def _ack_in(self, m: Any) -> None:
-        if m.command != MAV_CMD_SET_MESSAGE_INTERVAL:
-            return
-        lk = self.lock.locked
-        if lk is None or m.get_srcSystem() != lk.system_id:
-            return
-        ts = getattr(m, "target_system", 0)
-        if ts not in (0, self.identity.system_id):
-            return
-        self.streams.ack(int(m.result))
-
-    # ------------------------------------------------------------------ requests
-    def _stream_plan(self) -> list[tuple[str, int, float]]:
-        s = self.cfg.streams
-        plan = [("ATTITUDE", MSG_ID["ATTITUDE"], s.attitude_hz),
-                ("HIGHRES_IMU", MSG_ID["HIGHRES_IMU"], s.imu_hz),
-                ("LOCAL_POSITION_NED", MSG_ID["LOCAL_POSITION_NED"], s.position_hz)]
-        src = self.vehicle.thrust.source
-        if src == "rpm":
-            if self.autopilot_type == MAV_AUTOPILOT_PX4:
-                plan.append(("ESC_STATUS", MSG_ID["ESC_STATUS"], s.thrust_hz))
-            else:
-                groups = ("ESC_TELEMETRY_1_TO_4", "ESC_TELEMETRY_5_TO_8",
-                          "ESC_TELEMETRY_9_TO_12")
-                for g in groups[: (self.vehicle.rotors + 3) // 4]:
-                    plan.append((g, MSG_ID[g], s.thrust_hz))
-        elif src == "pwm":
-            plan.append(("SERVO_OUTPUT_RAW", MSG_ID["SERVO_OUTPUT_RAW"], s.thrust_hz))
-        return [p for p in plan if p[2] > 0]
-
-    def _start_requests(self, why: str) -> None:
-        if self.cfg.streams.request:
-            self.streams.restart(why)
 
     def _requests_ready(self) -> bool:
         return (self.lock.locked is not None and self.autopilot.up
                 and now_us() - self.autopilot.last_rx_us < LINK_ALIVE_US)
 
+    def _stream_plan(self) -> list[tuple[str, int, float]]:
+        return stream_plan(self.cfg.streams, self.vehicle.thrust.source, self.vehicle.rotors,
+                           self.autopilot_type)
+
     def _send_interval_request(self, msg_id: int, interval_us: float, attempt: int) -> None:
-        self.autopilot.send(dialect().MAVLink_command_long_message(
-            self.identity.system_id or 1, self.target_component, MAV_CMD_SET_MESSAGE_INTERVAL,
-            min(attempt, 255), float(msg_id), interval_us, 0, 0, 0, 0, 0))
-
-    # ------------------------------------------------------------------ commands
-    def command(self, cmd: str) -> dict[str, Any]:
-        """One operator command (control socket or MAVLink): ``{"ok", "text", ...}``."""
-        if cmd == "status":
-            return {"ok": True, "text": self.status_text(),
-                    "trim": self.trim.status() if self.trim else None,
-                    **{k: v for k, v in self.snapshot().items()
-                       if k in ("uptime_s", "ticks", "missed_ticks", "system_id")}}
-        if cmd not in ("trim-start", "trim-finish", "trim-revert"):
-            return {"ok": False, "text": f"unknown command {cmd!r}: status, trim-start, "
-                    "trim-finish, trim-revert"}
-        if self.trim is None:
-            why = ("no model" if self.estimator.model is None
-                   else "bias_trim.enabled is false in the config")
-            return {"ok": False, "text": f"bias trim is off ({why})"}
-        stamp = self.latest.stamp_us
-        if cmd == "trim-revert":
-            ok, text = self.trim.revert()
-        elif stamp is None:
-            ok, text = False, "no autopilot time yet (no telemetry)"
-        elif cmd == "trim-start":
-            ok, text = self.trim.start(stamp)
-        else:
-            ok, text = self.trim.finish(stamp)
-        return {"ok": ok, "text": text, "trim": self.trim.status()}
-
-    def _command_in(self, m: Any) -> None:
-        """COMMAND_LONG from the autopilot link (a ground station's, routed by the autopilot):
-        only the bias-trim command, only addressed to this companion."""
-        if (m.command != self.cfg.bias_trim.command
-                or m.target_component != COMPANION_COMPONENT
-                or m.target_system not in (0, self.identity.system_id)):
-            return
-        self.counters["commands_received"] += 1
-        p1 = float(m.param1)
-        action = ({1: "trim-start", 0: "trim-finish", -1: "trim-revert"}.get(round(p1))
-                  if math.isfinite(p1) else None)
-        reply = (self.command(action) if action else
-                 {"ok": False, "text": "param1: 1 = start, 0 = finish, -1 = revert"})
-        mod = dialect()
-        result = (mod.MAV_RESULT_ACCEPTED if reply["ok"] else
-                  mod.MAV_RESULT_UNSUPPORTED if self.trim is None else mod.MAV_RESULT_DENIED)
-        self.autopilot.send(mod.MAVLink_command_ack_message(
-            m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent()))
-        text = ("windd: " + reply["text"])[:50]
-        self.autopilot.send(mod.MAVLink_statustext_message(
-            mod.MAV_SEVERITY_INFO if reply["ok"] else mod.MAV_SEVERITY_WARNING, text.encode()))
-
-    def _trim_event(self, event: str, fields: dict[str, Any]) -> None:
-        refused = event == "bias_trim" and not fields.get("accepted", True)
-        level = self.log.warning if refused or event.endswith("failed") else self.log.info
-        level(event, **fields)
-        if event == "bias_trim_applied":
-            self.counters["bias_trims_applied"] += 1
-
-    # ------------------------------------------------------------------ tick
-    def _tick(self, deadline_s: float, woke_s: float) -> None:
-        t_local = round(deadline_s * 1e6)
-        stamp = self.clock.to_autopilot(t_local)
-        if stamp is not None:
-            last = self._last_stamp
-            if last is not None and stamp <= last:  # the clock's offset grew: hold, not back
-                stamp = last + 1
-            self._last_stamp = stamp
-        sample = self.aligner.tick(stamp if stamp is not None else 0)
-        if stamp is None:
-            est = Estimate(0, NAN3, NAN3, NAN3, math.nan, math.nan, EstimateFlag.INPUT_INVALID)
-            self.invalid_reasons["NO_CLOCK"] += 1
-        else:
-            est = self.estimator.step(sample)
-        self.latest.estimate, self.latest.stamp_us = est, stamp
-        eflags = int(est.flags)  # int arithmetic: IntFlag operators cost µs each
-        valid = est.valid
-        state = "valid" if valid else ("warming_up" if eflags & _WARMING_UP else "invalid")
-        if state != self._state:
-            self._state = state
-            self.log.info("estimate_state", state=state, flags=int(est.flags),
-                          inputs=int(sample.flags), autopilot_time_us=stamp)
-        c = self.counters
-        if eflags & _RESET:
-            c["estimator_resets"] += 1
-        if valid:
-            c["valid"] += 1
-        else:
-            c["invalid"] += 1
-            if stamp is not None:
-                self._count_reasons(sample.flags, est.flags)
-        k = self.ticker.ticks
-        if k % self.out_every == 0 and self.identity.system_id is not None:
-            self._send_wind(est, stamp or 0)
-            if self._last_input_us is not None and valid:
-                self.latency_ms.append((now_us() - self._last_input_us) / 1e3)
-        if (self.cfg.output.external_wind_estimate and valid
-                and k % self.ext_every == 0 and self.identity.system_id is not None):
-            self.autopilot.send(encode_external_wind_estimate(
-                self.identity.system_id, self.target_component, est.wind_n,
-                est.sigma_h, math.nan))
-            c["external_wind_sent"] += 1
-        wd = self.notifier.watchdog_s
-        if wd is not None and woke_s - self._last_wd >= wd / 4:
-            self._last_wd = woke_s
-            self.notifier.watchdog()
-        # Phase advice 1 s after start (ticks follow the bursts before the warm-up ends), then
-        # every 5 s (the autopilot's clock drifts against ours).
-        if (k % round(5 * self.rate_hz) == round(5 * self.rate_hz) - 1
-                or k == round(self.rate_hz) - 1):
-            shift = self.phase.advice()
-            if shift:
-                self.ticker.shift(shift)
-
-    def _count_reasons(self, sflags: SampleFlag, eflags: EstimateFlag) -> None:
-        r = self.invalid_reasons
-        for f in SampleFlag:
-            if f and sflags & f:
-                r[f.name or str(int(f))] += 1
-        for f in (EstimateFlag.NO_MODEL, EstimateFlag.WARMING_UP, EstimateFlag.IMPLAUSIBLE):
-            if eflags & f:
-                r[f.name or str(int(f))] += 1
-
-    def _send_wind(self, est: Estimate, stamp: int) -> None:
-        stamp = min(max(stamp, 0), UINT64_MAX)  # WIND_COV.time_usec is uint64
-        if est.valid:
-            msg = encode_wind_cov(stamp, est.wind_n, est.sigma_h, est.sigma_v, self.alt_m,
-                                  est.sigma_h, est.sigma_v)
-        else:
-            msg = encode_wind_cov(stamp, NAN3, math.nan, math.nan, math.nan, 0.0, 0.0)
-        wind = encode_wind(est.wind_n) if (self.cfg.output.wind and est.valid) else None
-        if self.cfg.output.to_autopilot:
-            self.autopilot.send(msg)
-        for o in self.outputs:
-            o.send(msg)
-            if wind is not None:
-                o.send(wind)
-        self.counters["wind_cov_sent"] += 1
-
-    # ------------------------------------------------------------------ periodic
-    async def _heartbeats(self, stop: asyncio.Event) -> None:
-        mod = dialect()
-        period = 1.0 / self.cfg.output.heartbeat_hz
-        provisional = self.autopilot.ep.kind == "udpout"
-        while not stop.is_set():
-            if self.identity.system_id is not None or provisional:
-                hb = mod.MAVLink_heartbeat_message(MAV_TYPE_ONBOARD_CONTROLLER,
-                                                   MAV_AUTOPILOT_INVALID, 0, 0,
-                                                   MAV_STATE_ACTIVE, 3)
-                self.autopilot.send(hb)
-                if self.identity.system_id is not None:
-                    for o in self.outputs:
-                        o.send(hb)
-                self.counters["heartbeats_sent"] += 1
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(stop.wait(), period)
+        self.autopilot.send(interval_request(dialect(), self.identity.system_id or 1,
+                                             self.target_component, msg_id, interval_us,
+                                             attempt))
 
     def _debug_stall(self, seconds: float) -> None:
         """Test hook (debug.stall_on_sigusr2_s): block the event loop, as a hung loop would."""
@@ -606,11 +323,12 @@ class Daemon:
     def _tasks(self, stop: asyncio.Event) -> list[tuple[str, Any]]:
         tasks: list[tuple[str, Any]] = [("autopilot_link", self.autopilot.run(stop))]
         tasks += [(f"{o.name}_link", o.run(stop)) for o in self.outputs]
-        tasks += [("ticker", self.ticker.run()), ("heartbeats", self._heartbeats(stop)),
+        tasks += [("ticker", self.ticker.run()), ("heartbeats", self.output.heartbeats(stop)),
                   ("report", self._report(stop)), ("rejections", self._watch_rejections(stop)),
                   ("stream_requests", self.streams.run(stop))]
         if self.signing is not None:
-            tasks.append(("signing_timestamp", self._save_signing(stop)))
+            tasks.append(("signing_timestamp",
+                          keep_saved(self.signing, stop, self.counters, self.log)))
         return tasks
 
     def fail(self, where: str, exc: BaseException) -> None:
@@ -650,8 +368,8 @@ class Daemon:
             self.log.warning("no_model", hint="estimates stay invalid (NaN) until a model "
                              "is configured")
         # Everything loaded so far (numpy, scipy, the 2 MB dialect, the model) lives for the
-        # whole run: keep it out of the cyclic GC, whose full pass over it took ~25 ms
-        # (> one 20 ms tick: a missed tick each time it ran; found by tools/soak.py).
+        # whole run: keep it out of the cyclic GC, whose full pass over it takes ~25 ms
+        # (> one 20 ms tick: a missed tick each time it runs).
         gc.collect()
         gc.freeze()
         stall = self.cfg.debug.stall_on_sigusr2_s

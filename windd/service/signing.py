@@ -19,12 +19,14 @@ pymavlink's ``reject_count``) unless ``allow_unsigned`` is configured.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import hashlib
 import os
 import stat
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -149,3 +151,57 @@ class Signing:
         s = mav.signing
         return {"good": s.goodsig_count, "bad": s.badsig_count, "unsigned_accepted":
                 s.unsigned_count, "rejected": s.reject_count}
+
+
+def from_config(sc: Any, resolve: Any, source: str | None) -> Signing | None:
+    """The autopilot link's :class:`Signing` from ``autopilot.signing`` (``sc``; None: an
+    unsigned link). ``resolve`` makes config paths absolute. The timestamp file is
+    ``timestamp_file``, else ``signing.timestamp`` in systemd's ``STATE_DIRECTORY``, else
+    beside the key file. A bad key file is a :class:`ConfigError` naming
+    ``autopilot.signing.key_file``."""
+    if sc is None:
+        return None
+    key_path = resolve(sc.key_file)
+    assert key_path is not None
+    try:
+        key = load_key(key_path)
+    except ConfigError as exc:  # name the config key and file as well as the key file
+        raise ConfigError("autopilot.signing.key_file", exc.expected, str(key_path),
+                          source) from None
+    if sc.timestamp_file:
+        ts = resolve(sc.timestamp_file)
+    elif os.environ.get("STATE_DIRECTORY"):
+        ts = Path(os.environ["STATE_DIRECTORY"].split(":")[0]) / "signing.timestamp"
+    else:
+        ts = key_path.with_name(key_path.name + ".timestamp")
+    assert ts is not None
+    return Signing(key, ts, sc.allow_unsigned, sc.link_id)
+
+
+async def keep_saved(signing: Signing, stop: asyncio.Event, counters: Counter[str],
+                     log: Any) -> None:
+    """Until ``stop``: save the timestamp every :data:`SAVE_INTERVAL_S` (a failed save is
+    counted as ``signing_save_errors`` and logged, never fatal)."""
+    while not stop.is_set():
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(stop.wait(), SAVE_INTERVAL_S)
+        try:
+            signing.save()
+        except OSError as exc:
+            counters["signing_save_errors"] += 1
+            log.warning("signing_timestamp_not_saved", error=str(exc),
+                        file=str(signing.timestamp_file))
+
+
+def refused_sender(m: Any) -> tuple[int, str] | None:
+    """(sending system id, "bad signature" | "unsigned") of a frame the signing refused
+    (pymavlink's BAD_DATA "Invalid signature": the raw header gives the system id and the
+    MAVLink 2 signed flag); None for any other BAD_DATA."""
+    if getattr(m, "reason", "") != "Invalid signature":
+        return None
+    data = bytes(m.data)
+    if len(data) >= 10 and data[0] == 0xFD:
+        return data[5], "bad signature" if data[2] & 1 else "unsigned"
+    if len(data) >= 6 and data[0] == 0xFE:
+        return data[3], "unsigned"
+    return None

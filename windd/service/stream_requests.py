@@ -39,6 +39,57 @@ REFUSED_RETRY_S = 5.0
 """A missing stream the autopilot refused is asked for again after this long (s)."""
 POLL_S = 0.05
 """How often (s) the arrivals are checked when no request is due."""
+LINK_ALIVE_US = 2_000_000
+"""Stream requests are sent only while the autopilot link delivered something this
+recently (µs): a silent link cannot tell which stream is missing."""
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_AUTOPILOT_PX4 = 12
+MSG_ID = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SERVO_OUTPUT_RAW": 36,
+          "HIGHRES_IMU": 105, "ESC_STATUS": 291, "ESC_TELEMETRY_1_TO_4": 11030,
+          "ESC_TELEMETRY_5_TO_8": 11031, "ESC_TELEMETRY_9_TO_12": 11032}
+"""MAVLink message ids of the streams the daemon asks for."""
+
+
+def stream_plan(streams: Any, thrust_source: str, rotors: int,
+                autopilot_type: int | None) -> list[tuple[str, int, float]]:
+    """The streams to ask for, [(name, msg_id, Hz)], from the ``streams`` config section:
+    attitude, IMU, velocity and the thrust source's messages (``rpm``: ESC_STATUS from PX4,
+    else the ESC_TELEMETRY groups covering ``rotors``; ``pwm``: SERVO_OUTPUT_RAW). A rate of
+    0 leaves a stream out."""
+    s = streams
+    plan = [("ATTITUDE", MSG_ID["ATTITUDE"], s.attitude_hz),
+            ("HIGHRES_IMU", MSG_ID["HIGHRES_IMU"], s.imu_hz),
+            ("LOCAL_POSITION_NED", MSG_ID["LOCAL_POSITION_NED"], s.position_hz)]
+    if thrust_source == "rpm":
+        if autopilot_type == MAV_AUTOPILOT_PX4:
+            plan.append(("ESC_STATUS", MSG_ID["ESC_STATUS"], s.thrust_hz))
+        else:
+            groups = ("ESC_TELEMETRY_1_TO_4", "ESC_TELEMETRY_5_TO_8",
+                      "ESC_TELEMETRY_9_TO_12")
+            for g in groups[: (rotors + 3) // 4]:
+                plan.append((g, MSG_ID[g], s.thrust_hz))
+    elif thrust_source == "pwm":
+        plan.append(("SERVO_OUTPUT_RAW", MSG_ID["SERVO_OUTPUT_RAW"], s.thrust_hz))
+    return [p for p in plan if p[2] > 0]
+
+
+def interval_request(mod: Any, target_system: int, target_component: int, msg_id: int,
+                     interval_us: float, attempt: int) -> Any:
+    """COMMAND_LONG MAV_CMD_SET_MESSAGE_INTERVAL for ``msg_id`` every ``interval_us`` µs
+    (``mod``: the dialect module; the attempt number goes in the confirmation field)."""
+    return mod.MAVLink_command_long_message(
+        target_system, target_component, MAV_CMD_SET_MESSAGE_INTERVAL, min(attempt, 255),
+        float(msg_id), interval_us, 0, 0, 0, 0, 0)
+
+
+def is_interval_ack(m: Any, vehicle_system: int | None, own_system: int | None) -> bool:
+    """True for a COMMAND_ACK of SET_MESSAGE_INTERVAL from the locked vehicle
+    (``vehicle_system``; None: no vehicle yet) addressed to us (``own_system``) or to all."""
+    if m.command != MAV_CMD_SET_MESSAGE_INTERVAL:
+        return False
+    if vehicle_system is None or m.get_srcSystem() != vehicle_system:
+        return False
+    return getattr(m, "target_system", 0) in (0, own_system)
 
 
 @dataclass
