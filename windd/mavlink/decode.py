@@ -14,7 +14,7 @@ Inputs (frames and units as DESIGN.md):
   While ``ATTITUDE_QUATERNION`` flows (one accepted within :data:`QUAT_FRESH_US` of an
   ``ATTITUDE``'s time), ``ATTITUDE`` is "superseded" (both describe the same estimate; the
   quaternion has no gimbal-lock singularity); when the quaternions stop, ``ATTITUDE`` is
-  used again (found by fuzzing: one stray quaternion used to mute ``ATTITUDE`` for good).
+  used again (one stray quaternion does not mute ``ATTITUDE``).
 * ``HIGHRES_IMU`` x/y/zacc m/s² FRD, only when ``fields_updated`` has bits 0–2 set.
 * ``LOCAL_POSITION_NED`` vx/vy/vz m/s NED.
 * Thrust: ``ESC_TELEMETRY_1_TO_4`` / ``_5_TO_8`` / ``_9_TO_12`` (rpm, 4 ESCs each),
@@ -38,21 +38,12 @@ because the ESC groups of one instant share a time). A step back of more than
 counts it, and all per-stream state starts afresh; a smaller step back or a repeat is
 rejected as ``time_not_monotonic``.
 
-Time jumps on a live link: one CRC-valid frame with a wild timestamp must neither fake a
-reboot nor move the daemon's clock. Guards, off by default (log readers keep the plain rule
-above) and set by the daemon:
-
-* ``horizon_us`` — the latest autopilot time plausible now (the daemon's clock plus
-  :data:`TIME_AHEAD_US`): a message stamped later is rejected as ``time_jump``, and never
-  becomes a new time base (an autopilot's clock does not jump forward);
-* ``confirm_jumps`` with ``now_local_us`` — a step back of more than
-  :data:`REBOOT_BACKSTEP_US` (from its stream, or from the link's latest time) is a new
-  time base only when ``confirm_jumps`` agreeing messages of :data:`REBOOT_CONFIRM_STREAMS`
-  streams arrived over :data:`REBOOT_CONFIRM_US` with no message of the old time base in
-  between (a rebooted autopilot stops sending in the old one; an outlier or a spoofer among
-  the vehicle's frames does not stop them); until then each is rejected as ``time_jump``;
-* ``clock_sample`` — which accepted frames the daemon's clock may use: only those that
-  advance their stream no faster than local time (:data:`CLOCK_SLACK_US`).
+Time jumps on a live link (:mod:`windd.mavlink.time_guards`): the daemon sets
+``horizon_us`` (a message stamped later than the autopilot's plausible present is rejected as
+``time_jump``, never a new time base), ``confirm_jumps`` with ``now_local_us`` (a big step
+back is a new time base only once agreeing frames of several streams confirm it; until then
+each is rejected as ``time_jump``) and reads ``clock_sample`` (which accepted frames may move
+its clock). Off by default: log readers keep the plain per-stream rule above.
 
 Plausibility: every value must lie within the physical bounds of :class:`InputLimits`
 (acceleration, speed, rotor speed, PWM range); the daemon and replay pass the vehicle's own
@@ -60,36 +51,31 @@ Plausibility: every value must lie within the physical bounds of :class:`InputLi
 frame that is CRC-valid but physically absurd never reaches the estimator.
 
 Nothing non-finite leaves the decoder. Rejection kinds (:data:`REJECT_KINDS`) are counted
-in :class:`DecodeStats`.
+in :class:`DecodeStats` (:mod:`windd.mavlink.decode_stats`); the bounds are
+:class:`InputLimits` (:mod:`windd.mavlink.limits`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-from collections import Counter
-from dataclasses import dataclass, field
 from typing import Any
 
 from windd.core.frames import euler_to_quat
 from windd.core.telemetry import AttitudeIn, ImuIn, ThrustIn, VelocityIn
+from windd.mavlink.decode_stats import REJECT_KINDS, UNKNOWN_IDS_KEPT, DecodeStats
+from windd.mavlink.limits import InputLimits
+from windd.mavlink.time_guards import (
+    CLOCK_SLACK_US,
+    REBOOT_BACKSTEP_US,
+    REBOOT_CONFIRM_STREAMS,
+    REBOOT_CONFIRM_US,
+    TIME_AHEAD_START_US,
+    TIME_AHEAD_US,
+    confirm_jump,
+)
 
 Input = AttitudeIn | ImuIn | VelocityIn | ThrustIn
-
-REJECT_KINDS = (
-    "nonfinite",  # NaN or ±Inf in a used field
-    "out_of_range",  # finite but physically absurd (limits below)
-    "quat_norm",  # |q| differs from 1 by more than QUAT_NORM_TOL
-    "no_accel",  # HIGHRES_IMU whose fields_updated lacks bits 0-2 (x/y/zacc)
-    "time_not_monotonic",  # repeated or (slightly) backwards timestamp within a stream
-    "no_time",  # ESC_TELEMETRY before any autopilot time was seen on the link
-    "ignored",  # a type (or thrust source / servo port) the decoder does not use
-    "superseded",  # ATTITUDE after ATTITUDE_QUATERNION has been seen
-    "other_system",  # from a system id other than the one asked for
-    "other_component",  # from the vehicle's system but not its flight controller
-    "bad_data",  # pymavlink's BAD_DATA (bad CRC, bad length, unknown framing)
-    "time_jump",  # timestamp far ahead of the link's clock, or an unconfirmed big step back
-)
 
 QUAT_NORM_TOL = 0.01
 """Largest accepted | |q| − 1 | of an ATTITUDE_QUATERNION (dimensionless)."""
@@ -101,126 +87,18 @@ unwrapped (beyond ±π, ±2π) is wrapped into (−π, π]; beyond 64 turns floa
 precision of a heading, so larger values are refused as ``out_of_range``."""
 
 
-@dataclass(frozen=True)
-class InputLimits:
-    """Physical bounds of the decoded inputs; a message beyond them is ``out_of_range``.
-
-    ``accel_max_m_s2``: largest |specific force| (HIGHRES_IMU, m/s², 3-D magnitude);
-    ``accel_xy_max_m_s2``: largest |body x| and |body y| specific force, and largest
-    downward (+z) one (m/s²: a multirotor's thrust pulls along −z, so x, y and +z carry only
-    aerodynamic force and vibration);
-    ``speed_max_m_s``: largest |ground velocity| (LOCAL_POSITION_NED, m/s, 3-D magnitude);
-    ``rpm_max``: largest rotor speed (rev/min; negative is refused too);
-    ``pwm_min_us`` / ``pwm_max_us``: accepted servo pulse range (µs; 0 = output off is
-    accepted as well). The defaults are the widest any airframe needs (log readers without a
-    vehicle); the daemon and replay use the vehicle's own (``VehicleConfig.input_limits``).
-    """
-
-    accel_max_m_s2: float = 400.0
-    accel_xy_max_m_s2: float = 400.0
-    speed_max_m_s: float = 150.0
-    rpm_max: float = 100_000.0
-    pwm_min_us: float = 400.0
-    pwm_max_us: float = 2600.0
-
-
-REBOOT_BACKSTEP_US = 1_000_000
-"""A stream's time stepping back by more than this (µs) is an autopilot reboot."""
-TIME_AHEAD_US = 150_000
-"""How far (µs) past the daemon's estimate of the autopilot's present time a timestamp may
-lie (the daemon's ``horizon_us`` margin) once its clock has settled. A genuine frame is
-never ahead of that estimate (it is the link's least-delayed arrival), so this only absorbs
-drift and the spread of the streams' delays."""
-TIME_AHEAD_START_US = 1_000_000
-"""The margin while the daemon's clock is still settling (its first seconds)."""
-CLOCK_SLACK_US = 50_000
-"""A frame is a clock sample (:attr:`MavlinkDecoder.clock_sample`) only when its stream's
-time advanced by at most the local time since that stream's previous frame plus this (µs):
-a corrupted or spoofed time a little ahead is accepted in its stream, but never moves the
-daemon's clock."""
-REBOOT_CONFIRM_US = 300_000
-"""With the live-link guards on, a new time base (reboot) needs its frames to arrive over at
-least this long (µs, local arrival time) with no frame of the old time base in between."""
-REBOOT_CONFIRM_STREAMS = 2
-"""... from at least this many timestamped streams (attitude, IMU, velocity, thrust)."""
-UNKNOWN_IDS_KEPT = 16
-"""Unknown message ids counted one by one (the most frequent, space-saving); the rest are
-counted together: a flood of random ids cannot grow the counters."""
-
 _2PI = 2.0 * math.pi
 _PI = math.pi + 1e-3
 _HALF_PI = 0.5 * math.pi + 1e-3
 _ACCEL_BITS = 0b111
-_ESC_TELEM_OFFSET = {
-    "ESC_TELEMETRY_1_TO_4": 0,
-    "ESC_TELEMETRY_5_TO_8": 4,
-    "ESC_TELEMETRY_9_TO_12": 8,
-    "ESC_TELEMETRY_13_TO_16": 12,
-    "ESC_TELEMETRY_17_TO_20": 16,
-    "ESC_TELEMETRY_21_TO_24": 20,
-    "ESC_TELEMETRY_25_TO_28": 24,
-    "ESC_TELEMETRY_29_TO_32": 28,
-}
+_ESC_TELEM_OFFSET = {f"ESC_TELEMETRY_{i + 1}_TO_{i + 4}": i for i in range(0, 32, 4)}
+"""ESC_TELEMETRY_1_TO_4 ... _29_TO_32 → index of the group's first rotor."""
 _SERVO_FIELDS = tuple(f"servo{i}_raw" for i in range(1, 17))
-CLOCK_TYPES = frozenset(
-    {
-        "SYSTEM_TIME",
-        "GLOBAL_POSITION_INT",
-        "SCALED_IMU",
-        "SCALED_IMU2",
-        "SCALED_IMU3",
-        "SCALED_PRESSURE",
-        "RC_CHANNELS",
-        "NAMED_VALUE_FLOAT",
-        "ATTITUDE_TARGET",
-    }
-)
+CLOCK_TYPES = frozenset({"SYSTEM_TIME", "GLOBAL_POSITION_INT", "SCALED_IMU", "SCALED_IMU2",
+                         "SCALED_IMU3", "SCALED_PRESSURE", "RC_CHANNELS", "NAMED_VALUE_FLOAT",
+                         "ATTITUDE_TARGET"})
+"""Types whose ``time_boot_ms`` moves the link's latest time (the ESC_TELEMETRY stamps)."""
 _THRUST_SOURCES = (None, "rpm", "pwm", "thrust")
-
-
-@dataclass
-class DecodeStats:
-    """Counters of one decoder: messages received from the vehicle per type, accepted per
-    type, rejections per kind and per (type, kind), and autopilot reboots seen.
-
-    Messages of unknown ids (pymavlink's ``UNKNOWN_<id>``) count under the type
-    ``"UNKNOWN"``; ``unknown_ids`` keeps the :data:`UNKNOWN_IDS_KEPT` most frequent ids."""
-
-    accepted: Counter[str] = field(default_factory=Counter)
-    rejected: Counter[str] = field(default_factory=Counter)
-    rejected_by_type: Counter[tuple[str, str]] = field(default_factory=Counter)
-    reboots: int = 0
-    received: Counter[str] = field(default_factory=Counter)
-    """Input messages from the vehicle (accepted or not), per type: does a stream arrive."""
-    unknown_ids: Counter[int] = field(default_factory=Counter)
-
-    def count_unknown(self, msg_id: int) -> None:
-        """One message of an unknown id (space-saving top-k: bounded memory)."""
-        u = self.unknown_ids
-        if msg_id in u or len(u) < UNKNOWN_IDS_KEPT:
-            u[msg_id] += 1
-            return
-        low, n = min(u.items(), key=lambda kv: kv[1])
-        del u[low]
-        u[msg_id] = n + 1
-
-    @property
-    def total_accepted(self) -> int:
-        return sum(self.accepted.values())
-
-    @property
-    def total_rejected(self) -> int:
-        return sum(self.rejected.values())
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-friendly summary."""
-        return {
-            "accepted": dict(self.accepted),
-            "rejected": dict(self.rejected),
-            "rejected_by_type": {f"{t}:{k}": n for (t, k), n in self.rejected_by_type.items()},
-            "reboots": self.reboots,
-            "unknown_ids_top": {str(i): n for i, n in self.unknown_ids.most_common(5)},
-        }
 
 
 def _classify(values: tuple[float, ...] | list[float]) -> str:
@@ -411,26 +289,11 @@ class MavlinkDecoder:
         self._prev[stream] = (t, now)
 
     def _confirm_jump(self, t: int, stream: int) -> bool:
-        """Count ``t`` towards a new time base (a reboot). True once ``confirm_jumps``
-        messages agree (within :data:`REBOOT_BACKSTEP_US`); with ``confirm_jumps`` > 1 they
-        must also come from :data:`REBOOT_CONFIRM_STREAMS` streams and (when
-        ``now_local_us`` is known) arrive over :data:`REBOOT_CONFIRM_US` — any frame of the
-        old time base in between starts the count again (see :meth:`_check_time`)."""
-        j = self._jump
-        now = self.now_local_us
-        if j is not None and abs(t - j[0]) <= REBOOT_BACKSTEP_US:
-            t_ref, n, streams, first = max(t, j[0]), j[1] + 1, j[2] | {stream}, j[3]
-        else:
-            t_ref, n, streams, first = t, 1, {stream}, now
-        ok = n >= self.confirm_jumps
-        if ok and self.confirm_jumps > 1:
-            ok = (len(streams) >= REBOOT_CONFIRM_STREAMS
-                  and (now is None or first is None or now - first >= REBOOT_CONFIRM_US))
-        if ok:
-            self._jump = None
-            return True
-        self._jump = (t_ref, n, streams, first)
-        return False
+        """Count ``t`` towards a new time base (:func:`~windd.mavlink.time_guards.confirm_jump`);
+        True once it is confirmed."""
+        ok, self._jump = confirm_jump(self._jump, t, stream, self.now_local_us,
+                                      self.confirm_jumps)
+        return ok
 
     def _clock(self, t: int) -> None:
         if self.latest_time_us is None or t > self.latest_time_us:
@@ -575,3 +438,8 @@ class MavlinkDecoder:
         self._clock(t)
         self.stats.accepted[mtype] += 1
         return ThrustIn(t, vals, "pwm")
+
+
+__all__ = ["CLOCK_SLACK_US", "REBOOT_BACKSTEP_US", "REBOOT_CONFIRM_STREAMS", "REBOOT_CONFIRM_US",
+           "REJECT_KINDS", "TIME_AHEAD_START_US", "TIME_AHEAD_US", "UNKNOWN_IDS_KEPT",
+           "DecodeStats", "Input", "InputLimits", "MavlinkDecoder"]
