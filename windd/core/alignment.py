@@ -5,9 +5,10 @@ At each tick ``t`` (µs, autopilot time base) the aligner gives the latest attit
 and thrust, and the *mean* of the IMU samples received since the previous tick (the previous
 mean is held when none arrived). An input older than its maximum age at ``t`` makes the
 sample unusable (STALE_*); one never received, NO_*. A message whose time steps back by more
-than ``reboot_backstep_us`` means the autopilot rebooted: every stream is cleared and the
-next tick carries REBOOT; smaller backward steps (reordered or duplicated packets) are
-dropped and counted.
+than :data:`~windd.core.reboot.REBOOT_BACKSTEP_US` from the latest input means the autopilot
+rebooted (:func:`windd.core.reboot.is_reboot`): every stream is cleared and the next tick
+carries REBOOT; smaller backward steps (reordered or duplicated packets) are dropped and
+counted.
 
 :class:`TickAligner` is the streaming form (the daemon pushes messages as they arrive);
 :func:`align_batch` the columnar one (replay), equal to the streaming form fed the same
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from windd.core.reboot import is_reboot
 from windd.core.telemetry import (
     AttitudeIn,
     ImuIn,
@@ -44,13 +46,12 @@ _REBOOT = int(SampleFlag.REBOOT)
 
 @dataclass(frozen=True)
 class AlignerParams:
-    """Maximum age (µs) of each input at a tick, and the reboot threshold (µs)."""
+    """Maximum age (µs) of each input at a tick."""
 
     max_age_attitude_us: int = 100_000
     max_age_imu_us: int = 100_000
     max_age_velocity_us: int = 200_000
     max_age_thrust_us: int = 250_000
-    reboot_backstep_us: int = 1_000_000
 
     def max_age(self, stream: str) -> int:
         """Maximum age (µs) of ``stream``."""
@@ -88,7 +89,7 @@ class TickAligner:
     def push(self, m: AttitudeIn | ImuIn | VelocityIn | ThrustIn) -> None:
         """Take one decoded input message."""
         last = self._last_time()
-        if last is not None and m.time_us < last - self.params.reboot_backstep_us:
+        if is_reboot(last, m.time_us):
             self._clear()
             self._reboot_pending = True
             self.dropped["reboots"] += 1

@@ -13,10 +13,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from windd.core.reboot import reboot_steps
 from windd.core.telemetry import TelemetryLog
 from windd.logs.derive import accel_from_velocity
 from windd.logs.errors import LogIssue, MissingStreamsError
-from windd.mavlink.decode import REBOOT_BACKSTEP_US
 
 REQUIRED = ("attitude", "velocity", "thrust")
 """Streams a log must have; ``imu`` is derived from velocity when absent."""
@@ -24,11 +24,11 @@ REQUIRED = ("attitude", "velocity", "thrust")
 
 def boot_index(t: np.ndarray) -> np.ndarray:
     """Boot number (N,) of each time: a step back of more than REBOOT_BACKSTEP_US starts a
-    new boot (the autopilot's clock restarted), as the MAVLink decoder decides."""
+    new boot (:func:`windd.core.reboot.reboot_steps`, the decoder's rule)."""
     t = np.asarray(t, dtype=np.int64)
     if len(t) < 2:
         return np.zeros(len(t), np.int64)
-    return np.concatenate([[0], np.cumsum(np.diff(t) < -REBOOT_BACKSTEP_US)])
+    return np.concatenate([[0], np.cumsum(reboot_steps(t))])
 
 
 def sort_stream(t: np.ndarray, *cols: np.ndarray) -> tuple[np.ndarray, ...]:

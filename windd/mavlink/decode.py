@@ -34,7 +34,8 @@ known they are rejected as ``no_time``.
 
 Per stream (attitude, imu, velocity, thrust) time must increase (thrust: not decrease,
 because the ESC groups of one instant share a time). A step back of more than
-:data:`REBOOT_BACKSTEP_US` is an autopilot reboot: the message is accepted, ``stats.reboots``
+:data:`~windd.core.reboot.REBOOT_BACKSTEP_US` (:func:`windd.core.reboot.is_reboot`) is an
+autopilot reboot: the message is accepted, ``stats.reboots``
 counts it, and all per-stream state starts afresh; a smaller step back or a repeat is
 rejected as ``time_not_monotonic``.
 
@@ -62,12 +63,12 @@ import math
 from typing import Any
 
 from windd.core.frames import euler_to_quat
+from windd.core.reboot import REBOOT_BACKSTEP_US, is_reboot
 from windd.core.telemetry import AttitudeIn, ImuIn, ThrustIn, VelocityIn
 from windd.mavlink.decode_stats import REJECT_KINDS, UNKNOWN_IDS_KEPT, DecodeStats
 from windd.mavlink.limits import InputLimits
 from windd.mavlink.time_guards import (
     CLOCK_SLACK_US,
-    REBOOT_BACKSTEP_US,
     REBOOT_CONFIRM_STREAMS,
     REBOOT_CONFIRM_US,
     TIME_AHEAD_START_US,
@@ -256,14 +257,14 @@ class MavlinkDecoder:
         # was just reset): else a wrongly confirmed jump of one stream leaves it, and the
         # ESC times borrowed from the link clock, in another time base for good.
         behind = (own_time and self.confirm_jumps > 1 and self.latest_time_us is not None
-                  and t < self.latest_time_us - REBOOT_BACKSTEP_US)
+                  and is_reboot(self.latest_time_us, t))
         if not (ahead or behind):
             if t > last or (allow_equal and t == last):
                 if own_time:
                     self._jump = None
                     self._sample(stream, t)
                 return True
-            if last - t <= REBOOT_BACKSTEP_US:
+            if not is_reboot(last, t):
                 self._reject("time_not_monotonic", mtype)
                 return False
         if ahead:

@@ -8,19 +8,20 @@ off by default (log readers keep its plain per-stream rule) and set by the daemo
   :data:`TIME_AHEAD_US`): a message stamped later is rejected as ``time_jump``, and never
   becomes a new time base (an autopilot's clock does not jump forward);
 * ``confirm_jumps`` with ``now_local_us`` — a step back of more than
-  :data:`REBOOT_BACKSTEP_US` (from its stream, or from the link's latest time) is a new
-  time base only when ``confirm_jumps`` agreeing messages of :data:`REBOOT_CONFIRM_STREAMS`
-  streams arrived over :data:`REBOOT_CONFIRM_US` with no message of the old time base in
-  between (a rebooted autopilot stops sending in the old one; an outlier or a spoofer among
-  the vehicle's frames does not stop them); until then each is rejected as ``time_jump``;
+  :data:`~windd.core.reboot.REBOOT_BACKSTEP_US` (from its stream, or from the link's latest
+  time) is a new time base only when ``confirm_jumps`` agreeing messages of
+  :data:`REBOOT_CONFIRM_STREAMS` streams arrived over :data:`REBOOT_CONFIRM_US` with no
+  message of the old time base in between (a rebooted autopilot stops sending in the old
+  one; an outlier or a spoofer among the vehicle's frames does not stop them); until then
+  each is rejected as ``time_jump``;
 * ``clock_sample`` — which accepted frames the daemon's clock may use: only those that
   advance their stream no faster than local time (:data:`CLOCK_SLACK_US`).
 """
 
 from __future__ import annotations
 
-REBOOT_BACKSTEP_US = 1_000_000
-"""A stream's time stepping back by more than this (µs) is an autopilot reboot."""
+from windd.core.reboot import REBOOT_BACKSTEP_US
+
 TIME_AHEAD_US = 150_000
 """How far (µs) past the daemon's estimate of the autopilot's present time a timestamp may
 lie (the daemon's ``horizon_us`` margin) once its clock has settled. A genuine frame is
@@ -49,7 +50,7 @@ def confirm_jump(pending: PendingJump | None, t: int, stream: int, now: int | No
     """Count a message at autopilot time ``t`` (µs) of ``stream`` (0..3), arrived at local
     time ``now`` (µs, None: unknown), towards the new time base ``pending``. Returns
     (confirmed, the pending state to keep: None once confirmed). Confirmed once
-    ``confirm_jumps`` messages agree (within :data:`REBOOT_BACKSTEP_US` of each other); with
+    ``confirm_jumps`` messages agree (within ``REBOOT_BACKSTEP_US`` of each other); with
     ``confirm_jumps`` > 1 they must also come from :data:`REBOOT_CONFIRM_STREAMS` streams and
     (when arrival times are known) arrive over :data:`REBOOT_CONFIRM_US`. The caller drops
     ``pending`` whenever a frame of the old time base arrives, so the count starts again."""
