@@ -10,12 +10,10 @@ import numpy as np
 
 from windd.core import frames
 from windd.core.dynamic_filter import FilterSchedule
+from windd.core.modes import DEFAULT_HORIZONTAL_INPUT, FORMS, Form, Frame, HorizontalInput
+from windd.core.modes import FRAMES as FRAMES  # the map frames, re-exported
 from windd.core.offset import OffsetParams
 from windd.core.thrust import ThrustModel
-
-FRAMES = ("body", "heading")
-"""Map frames: ``body`` (force and airflow in the body's x-y plane, :mod:`windd.core.body_frame`)
-or ``heading`` (the paper's heading frame C)."""
 
 
 class ModelMismatchError(ValueError):
@@ -48,7 +46,7 @@ vertical model's held edge value are guesses beyond the data."""
 
 INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
                 | EstimateFlag.TILT_LIMIT | EstimateFlag.IMPLAUSIBLE)
-FORMS_OR_MODEL = (None, "vector", "scalar", "hybrid")
+FORMS_OR_MODEL = (None, *FORMS)
 """Accepted values of EstimatorParams.form (None: the model's own)."""
 
 
@@ -62,17 +60,17 @@ class EstimatorParams:
     dt_s: float = 0.02
     schedule: FilterSchedule = field(default_factory=FilterSchedule)
     lag_matching: bool = True
-    form: str | None = None
-    """Horizontal form override ("vector" | "scalar" | "hybrid"); None = the model's own."""
+    form: Form | None = None
+    """Horizontal form override (:data:`~windd.core.modes.Form`); None = the model's own."""
     max_gap_s: float = 0.5
     warmup_s: float = 2.0
-    horizontal_input: str = "full"
+    horizontal_input: HorizontalInput = DEFAULT_HORIZONTAL_INPUT
     """Heading frame only. "full": R (m a_imu + u_f e3), the paper's; "thrust-free": the
     horizontal force without the body-z component the thrust model enters (see
     observer.measured_force_batch). The body frame is thrust-free by construction."""
-    frame: str | None = None
-    """Map frame ("body" | "heading", :data:`FRAMES`); None = the model's own (without a
-    model: heading, the paper's)."""
+    frame: Frame | None = None
+    """Map frame (:data:`~windd.core.modes.Frame`); None = the model's own (without a model:
+    :data:`~windd.core.modes.DEFAULT_FRAME`, heading, the paper's)."""
     offset: OffsetParams | None = None
     """The in-flight force-offset filter (:mod:`windd.core.offset`); None = its defaults:
     not learning, the offset's prior SD in σ."""

@@ -49,6 +49,13 @@ from windd.core.estimates import (
     ModelMismatchError,
 )
 from windd.core.estimator_batch import BatchEstimation, map_rows
+from windd.core.modes import (
+    DEFAULT_FORM,
+    DEFAULT_FRAME,
+    DEFAULT_HORIZONTAL_INPUT,
+    HORIZONTAL_INPUTS,
+    one_of,
+)
 from windd.core.observer import (
     G0,
     ChannelFilter,
@@ -81,8 +88,8 @@ class WindEstimator(BatchEstimation):
         self.params = params
         self._alpha_obs = observer_alpha(params.mass_kg, params.gains_kg_s, params.dt_s)
         self._alpha_ch = bf.channel_alphas(self._alpha_obs)
-        if params.horizontal_input not in ("full", "thrust-free"):
-            raise ValueError(f"horizontal_input must be full or thrust-free, "
+        if params.horizontal_input not in HORIZONTAL_INPUTS:
+            raise ValueError(f"horizontal_input must be {one_of(HORIZONTAL_INPUTS)}, "
                              f"got {params.horizontal_input!r}")
         if params.frame is not None and params.frame not in FRAMES:
             raise ValueError(f"frame must be one of {FRAMES}, got {params.frame!r}")
@@ -93,7 +100,7 @@ class WindEstimator(BatchEstimation):
         self._lobs = ChannelFilter(a[2:], warm_start=True)  # heading frame: load factor
         self._chf = ChannelFilter(self._alpha_ch, warm_start=True)  # body frame: all
         self._off = OffsetTracker(params.offset or OffsetParams(), params.dt_s)
-        self.frame = params.frame or "heading"
+        self.frame = params.frame or DEFAULT_FRAME
         self.set_model(model)
         self.reset()
 
@@ -106,12 +113,12 @@ class WindEstimator(BatchEstimation):
             raise ModelMismatchError(f"the model was calibrated in the {model.frame!r} frame, "
                                      f"the estimator is set to {frame!r}")
         if model is not None and frame == "heading":
-            trained = model.meta.get("horizontal_input", "full")
+            trained = model.meta.get("horizontal_input", DEFAULT_HORIZONTAL_INPUT)
             if trained != p.horizontal_input:
                 raise ModelMismatchError(
                     f"the model was calibrated with horizontal_input {trained!r}, the "
                     f"estimator is set to {p.horizontal_input!r}")
-        form = p.form or (model.form if model else "vector")
+        form = p.form or (model.form if model else DEFAULT_FORM)
         if model is not None and form == "hybrid" and model.direction is None:
             raise ModelMismatchError("the hybrid form needs a model with a direction model "
                                      "(fit_wind_model or a model file of schema ≥ 1 gives one)")

@@ -15,10 +15,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Literal
 
 import numpy as np
 
 from windd.core.direction import DirectionModel, fit_direction
+from windd.core.modes import (
+    DEFAULT_FORM,
+    DEFAULT_FRAME,
+    DEFAULT_HORIZONTAL_INPUT,
+    Form,
+    Frame,
+    HorizontalInput,
+)
 from windd.core.tps import (
     DEFAULT_LAMBDAS,
     MAX_CENTRES,
@@ -104,15 +113,15 @@ def _rms(err: np.ndarray, w: np.ndarray | None) -> float:
 def fit_wind_model(
     table: CalibrationTable,
     vehicle: str,
-    form: str = "vector",
+    form: Form | Literal["auto"] = DEFAULT_FORM,
     lambdas: tuple[float, ...] = DEFAULT_LAMBDAS,
     folds: int = 5,
     seed: int = 0,
     force_bias_sd_n: tuple[float, float, float] = (0.0, 0.0, 0.0),
     warp: str | float = "auto",
-    horizontal_input: str = "full",
+    horizontal_input: HorizontalInput = DEFAULT_HORIZONTAL_INPUT,
     cv: str = "random",
-    frame: str = "heading",
+    frame: Frame = DEFAULT_FRAME,
     load: str | float = "auto",
     max_centres: int | None = MAX_CENTRES,
     sigma_bias: str = "table",

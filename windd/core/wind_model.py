@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from windd.core.direction import DirectionModel
+from windd.core.modes import DEFAULT_FRAME, FORMS, FRAMES, Form, Frame
 from windd.core.tps import TpsMap
 from windd.core.uncertainty import CalibratedRange, SigmaTable
 from windd.core.vertical import VerticalModel
@@ -37,7 +38,6 @@ SCHEMA_VERSION = 3
 (centres, values, weights, coefficients) stored as such; 2: the hybrid form; versions 1 and
 2 are still read (heading frame, no load; version 1 fits its direction model on load)."""
 READABLE_SCHEMA_VERSIONS = (1, 2, 3)
-FORMS = ("vector", "scalar", "hybrid")
 CV_MODES = ("random", "levels", "blocks")
 """How :func:`~windd.core.model_fit.fit_wind_model` cross-validates."""
 TPS_CHECK_M_S = 1e-6
@@ -91,7 +91,7 @@ class WindModel:
     """A fitted force-to-wind map for one vehicle."""
 
     vehicle: str
-    form: str
+    form: Form
     scalar: TpsMap
     vector: TpsMap
     vertical: VerticalModel
@@ -106,8 +106,8 @@ class WindModel:
     direction: DirectionModel | None = None
     """Direction of the hybrid form (None: the hybrid form is not available)."""
     sigma_h_hybrid: SigmaTable | None = None
-    frame: str = "heading"
-    """Map frame the model was calibrated in (estimates.FRAMES)."""
+    frame: Frame = DEFAULT_FRAME
+    """Map frame the model was calibrated in (:data:`~windd.core.modes.FRAMES`)."""
     load_scale: float = 0.0
     """N per unit load factor of the TPS's third input; 0 = the map ignores the load."""
     load_range: tuple[float, float] = (1.0, 1.0)
@@ -260,7 +260,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
         )
         ar = table.ar_c
         f0 = float(meta.get("warp_f0", 0.0))
-        frame = str(meta.get("frame", "heading"))
+        frame = str(meta.get("frame", DEFAULT_FRAME))
         load_scale = float(meta.get("load_scale", 0.0))
         lr = meta.get("load_range", [1.0, 1.0])
         load_range = (float(lr[0]), float(lr[1]))
@@ -390,8 +390,6 @@ def _form(form: str) -> str:
 
 
 def _frame(frame: str) -> str:
-    from windd.core.estimates import FRAMES
-
     if frame not in FRAMES:
         raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
     return frame
