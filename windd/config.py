@@ -11,12 +11,20 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, TypeVar
+from typing import Any, Literal, TypeVar
 
 import yaml
 
 from windd.core.dynamic_filter import FilterSchedule
 from windd.core.estimator import EstimatorParams
+from windd.core.modes import (
+    FORM_CHOICES,
+    FORM_OF_MODEL,
+    HORIZONTAL_INPUTS,
+    FormChoice,
+    HorizontalInput,
+    one_of,
+)
 from windd.core.observer import G0
 from windd.core.offset import OffsetParams
 from windd.core.thrust import DirectThrust, PwmThrust, RpmThrust, ThrustModel
@@ -24,6 +32,14 @@ from windd.mavlink.decode import InputLimits
 from windd.schema import ConfigError, load
 
 T = TypeVar("T")
+
+_SCHEDULE = FilterSchedule()
+"""The core's default dynamic-filter schedule: the vehicle file's defaults."""
+
+
+def _core_default(cls: type, name: str) -> Any:
+    """The default of field ``name`` of the core dataclass ``cls``."""
+    return cls.__dataclass_fields__[name].default  # type: ignore[attr-defined]
 
 
 def _coeffs_doc() -> dict:
@@ -90,8 +106,8 @@ class ObserverConfig:
 
     gain_kg_s: tuple[float, float, float] | None = field(default=None, metadata={"gt": 0})
     time_constant_s: float = field(default=0.5, metadata={"gt": 0, "max": 30})
-    horizontal_input: Literal["full", "thrust-free"] = field(
-        default="thrust-free", metadata={"doc": "one of full, thrust-free"})
+    horizontal_input: HorizontalInput = field(
+        default="thrust-free", metadata={"doc": one_of(HORIZONTAL_INPUTS)})
     """full: the horizontal force R (m a_imu + u_f e3), the paper's; thrust-free: without the
     body-z component, so thrust-model error does not tilt into it in dynamic flight. A model
     is calibrated with one of them and refuses the other."""
@@ -101,16 +117,19 @@ class ObserverConfig:
 class FilterConfig:
     """Tick rate, the dynamic filter's schedule, validity and lag handling."""
 
-    rate_hz: float = field(default=50.0, metadata={"min": 1, "max": 1000})
+    rate_hz: float = field(default=1.0 / _core_default(EstimatorParams, "dt_s"),
+                           metadata={"min": 1, "max": 1000})
     schedule_speed_m_s: tuple[float, ...] = field(
-        default=(0.0, 2.0, 5.0, 10.0), metadata={"len_min": 1, "len_max": 32, "min": 0})
+        default=_SCHEDULE.speeds_m_s, metadata={"len_min": 1, "len_max": 32, "min": 0})
     schedule_tau_s: tuple[float, ...] = field(
-        default=(2.0, 1.2, 0.6, 0.3), metadata={"len_min": 1, "len_max": 32, "gt": 0})
-    lag_matching: bool = True
-    form: Literal["model", "vector", "scalar", "hybrid"] = field(
-        default="model", metadata={"doc": "one of model, vector, scalar, hybrid"})
-    warmup_s: float = field(default=2.0, metadata={"min": 0, "max": 600})
-    max_gap_s: float = field(default=0.5, metadata={"gt": 0, "max": 600})
+        default=_SCHEDULE.taus_s, metadata={"len_min": 1, "len_max": 32, "gt": 0})
+    lag_matching: bool = _core_default(EstimatorParams, "lag_matching")
+    form: FormChoice = field(default=FORM_OF_MODEL, metadata={"doc": one_of(FORM_CHOICES)})
+    """``model``: the model's own form; else the form used whatever the model's."""
+    warmup_s: float = field(default=_core_default(EstimatorParams, "warmup_s"),
+                            metadata={"min": 0, "max": 600})
+    max_gap_s: float = field(default=_core_default(EstimatorParams, "max_gap_s"),
+                             metadata={"gt": 0, "max": 600})
 
     def validate(self, path: str) -> None:
         if len(self.schedule_speed_m_s) != len(self.schedule_tau_s):
@@ -196,8 +215,10 @@ class LimitsConfig:
     speed_max_m_s: float = field(default=30.0, metadata={"gt": 0, "max": 300})
     rpm_margin: float = field(default=1.25, metadata={"min": 1, "max": 10})
     pwm_margin: float = field(default=0.25, metadata={"min": 0, "max": 2})
-    wind_h_max_m_s: float = field(default=40.0, metadata={"gt": 0, "max": 200})
-    wind_v_max_m_s: float = field(default=10.0, metadata={"gt": 0, "max": 100})
+    wind_h_max_m_s: float = field(default=_core_default(EstimatorParams, "wind_h_max_m_s"),
+                                  metadata={"gt": 0, "max": 200})
+    wind_v_max_m_s: float = field(default=_core_default(EstimatorParams, "wind_v_max_m_s"),
+                                  metadata={"gt": 0, "max": 100})
 
 
 @dataclass(frozen=True)
@@ -260,7 +281,7 @@ class VehicleConfig:
             dt_s=1.0 / f.rate_hz,
             schedule=FilterSchedule(f.schedule_speed_m_s, f.schedule_tau_s),
             lag_matching=f.lag_matching,
-            form=None if f.form == "model" else f.form,
+            form=None if f.form == FORM_OF_MODEL else f.form,
             max_gap_s=f.max_gap_s,
             warmup_s=f.warmup_s,
             horizontal_input=self.observer.horizontal_input,

@@ -286,3 +286,14 @@ def test_windd_run_process_exits_78_with_one_line(tmp_path):
                     timeout=100, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert p.returncode == EX_CONFIG
     assert p.stderr.strip().count("\n") == 0 and "max_age.imu_ms" in p.stderr
+
+
+@pytest.mark.parametrize(("key", "field", "allowed"), [
+    ("filter", "form", "one of model, vector, scalar, hybrid"),
+    ("observer", "horizontal_input", "one of full, thrust-free"),
+])
+def test_a_bad_mode_names_the_key_and_the_allowed_values(tmp_path, capsys, key, field,
+                                                         allowed):
+    f = _write(tmp_path / "v.yaml", _set(_vehicle_doc(), key, field, "vectr"))
+    assert main(["check-config", "--vehicle", str(f)]) == EX_CONFIG
+    _one_error(capsys, str(f), f"{key}.{field}", allowed, "vectr")

@@ -17,6 +17,9 @@ from windd.core.alignment import AlignerParams
 from windd.schema import ConfigError, load
 from windd.service.endpoint_url import AUTOPILOT_KINDS, GCS_KINDS, EndpointUrl, parse_url
 
+_ALIGNER = AlignerParams()
+"""The core's default maximum ages: the ``max_age`` section's defaults."""
+
 
 @dataclass(frozen=True)
 class SigningConfig:
@@ -85,12 +88,17 @@ class StreamsConfig:
 
 @dataclass(frozen=True)
 class MaxAgeConfig:
-    """Oldest an input may be at a tick (ms) before the estimate turns invalid."""
+    """Oldest an input may be at a tick (ms) before the estimate turns invalid; defaults
+    those of :class:`~windd.core.alignment.AlignerParams`."""
 
-    attitude_ms: float = field(default=100.0, metadata={"gt": 0, "max": 60000})
-    imu_ms: float = field(default=100.0, metadata={"gt": 0, "max": 60000})
-    velocity_ms: float = field(default=200.0, metadata={"gt": 0, "max": 60000})
-    thrust_ms: float = field(default=250.0, metadata={"gt": 0, "max": 60000})
+    attitude_ms: float = field(default=_ALIGNER.max_age_attitude_us / 1000,
+                               metadata={"gt": 0, "max": 60000})
+    imu_ms: float = field(default=_ALIGNER.max_age_imu_us / 1000,
+                          metadata={"gt": 0, "max": 60000})
+    velocity_ms: float = field(default=_ALIGNER.max_age_velocity_us / 1000,
+                               metadata={"gt": 0, "max": 60000})
+    thrust_ms: float = field(default=_ALIGNER.max_age_thrust_us / 1000,
+                             metadata={"gt": 0, "max": 60000})
 
     def aligner_params(self) -> AlignerParams:
         return AlignerParams(
