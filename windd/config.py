@@ -110,7 +110,9 @@ class ObserverConfig:
         default="thrust-free", metadata={"doc": one_of(HORIZONTAL_INPUTS)})
     """full: the horizontal force R (m a_imu + u_f e3), the paper's; thrust-free: without the
     body-z component, so thrust-model error does not tilt into it in dynamic flight. A model
-    is calibrated with one of them and refuses the other."""
+    is calibrated with one of them and refuses the other. A vehicle file defaults to
+    thrust-free; the core (:data:`windd.core.modes.DEFAULT_HORIZONTAL_INPUT`, for callers
+    without a vehicle file and models that record none) to full."""
 
 
 @dataclass(frozen=True)
