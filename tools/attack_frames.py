@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from fuzz_inputs import FLOAT_POOL, INT_POOL, Hover, absurd_message, mutate
 
-from tests.hardening.fuzzing import FLOAT_POOL, INT_POOL, Hover, absurd_message, mutate
 from tests.hardening.udp_tools import FrameSource, second_vehicle
 from windd.mavlink.dialect import dialect, encoder
 
