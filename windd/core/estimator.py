@@ -24,11 +24,12 @@ Validity: a tick is valid when its inputs are usable, a model is loaded, the est
 has run for ``warmup_s`` since its last reset and the wind is physically plausible (within
 ``wind_h_max_m_s`` horizontally and ``wind_v_max_m_s`` vertically; beyond that it is flagged
 IMPLAUSIBLE and not valid, whatever the map extrapolated). The estimator resets on a
-REBOOT-flagged sample, on time going backwards, and on a gap of more than ``max_gap_s``
-between usable samples; after a reset the observers and the dynamic filter start warm (the
-running mean of their inputs until it would weigh them less than the filter does:
-:class:`~windd.core.observer.ChannelFilter`), so the first valid estimate does not carry
-one noisy sample that the filters forget only with their time constants. An unusable
+REBOOT-flagged sample (an autopilot reboot, :mod:`windd.core.reboot`: the force offset is
+forgotten too), on a tick earlier than the previous one, and on a gap of more than
+``max_gap_s`` between usable samples; after a reset the observers and the dynamic filter
+start warm (the running mean of their inputs until it would weigh them less than the filter
+does: :class:`~windd.core.observer.ChannelFilter`), so the first valid estimate does not
+carry one noisy sample that the filters forget only with their time constants. An unusable
 sample leaves every state untouched; nothing non-finite enters it.
 """
 
