@@ -11,7 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, TypeVar
 
 import yaml
 
@@ -21,8 +21,10 @@ from windd.core.modes import (
     FORM_CHOICES,
     FORM_OF_MODEL,
     HORIZONTAL_INPUTS,
+    THRUST_KINDS,
     FormChoice,
     HorizontalInput,
+    ThrustKind,
     one_of,
 )
 from windd.core.observer import G0
@@ -83,8 +85,7 @@ class PwmCurve:
 class ThrustConfig:
     """Which thrust input the estimator uses, and the curves that turn it into newtons."""
 
-    source: Literal["rpm", "pwm", "thrust"] = field(
-        metadata={"doc": "one of rpm, pwm, thrust"})
+    source: ThrustKind = field(metadata={"doc": one_of(THRUST_KINDS)})
     rpm: RpmCurve | None = None
     pwm: PwmCurve | None = None
 

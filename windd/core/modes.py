@@ -10,6 +10,8 @@ each, used by the core, by model files and by the vehicle configuration.
   u_f e3), the paper's) or ``thrust-free`` (without the body-z component the thrust model
   enters). A model records the one it was calibrated with; one that records none was
   calibrated with :data:`DEFAULT_HORIZONTAL_INPUT`.
+* :data:`ThrustKind` — the thrust input: per-rotor ``rpm``, per-rotor ``pwm`` (µs), or total
+  ``thrust`` (N, one value).
 * :data:`Frame` — the map frame: ``body`` (force and airflow in the body's x-y plane,
   :mod:`windd.core.body_frame`) or ``heading`` (the paper's heading frame C).
 """
@@ -36,6 +38,9 @@ Frame = Literal["body", "heading"]
 FRAMES: tuple[str, ...] = get_args(Frame)
 DEFAULT_FRAME: Frame = "heading"
 """The map frame fitted by default, and the estimator's without a model."""
+
+ThrustKind = Literal["rpm", "pwm", "thrust"]
+THRUST_KINDS: tuple[str, ...] = get_args(ThrustKind)
 
 assert (FORM_OF_MODEL, *FORMS) == FORM_CHOICES
 

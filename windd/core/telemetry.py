@@ -20,8 +20,7 @@ from enum import IntFlag
 
 import numpy as np
 
-THRUST_KINDS = ("rpm", "pwm", "thrust")
-"""Thrust input kinds: per-rotor RPM, per-rotor PWM (µs), or total thrust (N, one value)."""
+from windd.core.modes import THRUST_KINDS as THRUST_KINDS  # the thrust input kinds
 
 
 @dataclass(frozen=True, slots=True)

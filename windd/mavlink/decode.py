@@ -63,6 +63,7 @@ import math
 from typing import Any
 
 from windd.core.frames import euler_to_quat
+from windd.core.modes import THRUST_KINDS
 from windd.core.reboot import REBOOT_BACKSTEP_US, is_reboot
 from windd.core.telemetry import AttitudeIn, ImuIn, ThrustIn, VelocityIn
 from windd.mavlink.decode_stats import REJECT_KINDS, UNKNOWN_IDS_KEPT, DecodeStats
@@ -99,7 +100,7 @@ CLOCK_TYPES = frozenset({"SYSTEM_TIME", "GLOBAL_POSITION_INT", "SCALED_IMU", "SC
                          "SCALED_IMU3", "SCALED_PRESSURE", "RC_CHANNELS", "NAMED_VALUE_FLOAT",
                          "ATTITUDE_TARGET"})
 """Types whose ``time_boot_ms`` moves the link's latest time (the ESC_TELEMETRY stamps)."""
-_THRUST_SOURCES = (None, "rpm", "pwm", "thrust")
+_THRUST_SOURCES = (None, *THRUST_KINDS)
 
 
 def _classify(values: tuple[float, ...] | list[float]) -> str:
