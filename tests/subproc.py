@@ -10,19 +10,7 @@ import signal
 import subprocess
 from typing import Any
 
-
-def kill_group(p: subprocess.Popen) -> None:
-    """SIGTERM the process group of ``p`` (its session), then SIGKILL what is left."""
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(p.pid, sig)
-        try:
-            p.wait(5)
-            break
-        except subprocess.TimeoutExpired:
-            continue
-    with contextlib.suppress(ProcessLookupError, PermissionError):
-        os.killpg(p.pid, signal.SIGKILL)  # grandchildren may outlive the leader
+from bench_common import kill_group
 
 
 def run(args: list[str], timeout: float, **kw: Any) -> subprocess.CompletedProcess:

@@ -60,3 +60,14 @@ def test_tools_use_public_names_only() -> None:
     tools = {f.stem for f in files}
     bad = [x for f in files for x in _private_imports(f, tools)]
     assert not bad, bad
+
+
+def test_tools_do_not_import_the_tests() -> None:
+    """tools/ sit on windd's public API; tests may use tools, never the other way round."""
+    bad = []
+    for f in sorted((ROOT / "tools").glob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text(), str(f))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            bad += [f"{f.name}: {n}" for n in names if n == "tests" or n.startswith("tests.")]
+    assert not bad, bad

@@ -73,11 +73,8 @@ from attack_frames import (  # noqa: E402
     time_outliers,
     velocity_spoof,
 )
-from bench_common import rss_mb  # noqa: E402
-
-from tests.hardening.udp_tools import Sender, UdpRelay  # noqa: E402
-from tests.service.harness import GcsListener, WindRx, free_udp_port  # noqa: E402
-from tests.subproc import kill_group  # noqa: E402
+from bench_common import kill_group, rss_mb  # noqa: E402
+from udp_tools import GcsListener, Sender, UdpRelay, WindRx, free_udp_port  # noqa: E402
 
 VEHICLE = ROOT / "windd" / "data" / "vehicles" / "sim-m300.yaml"
 MODEL = ROOT / "windd" / "data" / "sim-m300.npz"

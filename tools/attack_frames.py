@@ -12,8 +12,8 @@ from collections.abc import Callable
 
 import numpy as np
 from fuzz_inputs import FLOAT_POOL, INT_POOL, Hover, absurd_message, mutate
+from udp_tools import FrameSource, second_vehicle
 
-from tests.hardening.udp_tools import FrameSource, second_vehicle
 from windd.mavlink.dialect import dialect, encoder
 
 Clock = Callable[[], int | None]

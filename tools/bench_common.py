@@ -98,3 +98,17 @@ class Children:
             with self._lock:
                 self.procs.discard(p)
         return subprocess.CompletedProcess(args, p.returncode, out, err)
+
+
+def kill_group(p: subprocess.Popen) -> None:
+    """SIGTERM the process group of ``p`` (its session), then SIGKILL what is left."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(p.pid, sig)
+        try:
+            p.wait(5)
+            break
+        except subprocess.TimeoutExpired:
+            continue
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(p.pid, signal.SIGKILL)  # grandchildren may outlive the leader

@@ -12,8 +12,8 @@ import itertools
 import json
 
 import pytest
+from udp_tools import Sender, UdpRelay, second_vehicle
 
-from tests.hardening.udp_tools import Sender, UdpRelay, second_vehicle
 from tests.service.harness import (
     DaemonThread,
     GcsListener,

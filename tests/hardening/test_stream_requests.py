@@ -5,8 +5,8 @@ vehicle), against the simulated ArduPilot, which sends HIGHRES_IMU only when ask
 from __future__ import annotations
 
 import pytest
+from udp_tools import UdpRelay
 
-from tests.hardening.udp_tools import UdpRelay
 from tests.service.harness import (
     DaemonThread,
     GcsListener,

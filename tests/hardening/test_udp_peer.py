@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from udp_tools import Sender, UdpRelay
 
-from tests.hardening.udp_tools import Sender, UdpRelay
 from tests.service.harness import (
     DaemonThread,
     GcsListener,

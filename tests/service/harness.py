@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import math
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from windd.mavlink.dialect import connect
+from udp_tools import GcsListener, WindRx, free_udp_port  # noqa: F401  (the tests' names)
+
 from windd.schema import load
 from windd.service.config import DaemonConfig
 from windd.service.daemon import Daemon
@@ -133,73 +132,6 @@ class DaemonThread:
             self._log.close()
         if self.error:
             raise self.error
-
-
-@dataclass
-class WindRx:
-    """One WIND_COV as a ground station received it."""
-
-    t_local: float
-    sysid: int
-    compid: int
-    time_usec: int
-    wind: tuple[float, float, float]
-    sigma_h: float
-    sigma_v: float
-
-    @property
-    def valid(self) -> bool:
-        return all(math.isfinite(v) for v in self.wind)
-
-
-@dataclass
-class GcsListener:
-    """A UDP ground station on a free port, collecting what arrives (in a thread)."""
-
-    port: int = 0
-    wind: list[WindRx] = field(default_factory=list)
-    heartbeats: list[tuple[int, int, int, int]] = field(default_factory=list)
-    types: dict[str, int] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        self.conn = connect(f"udpin:127.0.0.1:{self.port}")
-        self.port = self.conn.port.getsockname()[1]
-        self._stop = threading.Event()
-        self._th = threading.Thread(target=self._run, daemon=True, name="gcs")
-        self._th.start()
-
-    def _run(self) -> None:
-        import select
-
-        while not self._stop.is_set():
-            r, _, _ = select.select([self.conn.fd], [], [], 0.05)
-            if not r:
-                continue
-            while (m := self.conn.recv_msg()) is not None:
-                t = m.get_type()
-                self.types[t] = self.types.get(t, 0) + 1
-                if t == "WIND_COV":
-                    self.wind.append(WindRx(time.monotonic(), m.get_srcSystem(),
-                                            m.get_srcComponent(), m.time_usec,
-                                            (m.wind_x, m.wind_y, m.wind_z), m.var_horiz,
-                                            m.var_vert))
-                elif t == "HEARTBEAT":
-                    self.heartbeats.append((m.get_srcSystem(), m.get_srcComponent(), m.type,
-                                            m.autopilot))
-
-    def close(self) -> None:
-        self._stop.set()
-        self._th.join(2)
-        self.conn.close()
-
-
-def free_udp_port() -> int:
-    """A UDP port nobody uses on 127.0.0.1 right now."""
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 WAIT_SCALE = 4.0
