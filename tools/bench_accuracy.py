@@ -20,7 +20,7 @@ runs those models as extra rows (:data:`PATTERN_ROWS`), with each one's ratio to
 tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios``), and from the tunnel logs
 with ``windd calibrate --cv levels`` (:data:`LEVELS_CV_ROW`).
 
-The force offset (issue 15):
+The force offset:
 
 * **still-air trim** — on the flights that begin in still air (:data:`TRIM_WINDOWS_S`: the
   tunnel before it starts, the indoor flights' takeoff hover) every method also runs
@@ -176,7 +176,7 @@ PATTERN_ROWS = {   # row name → (calibration scenarios, truth, allowed ratio t
     "windd vector TPS, steady-wind pattern + fast pass (wind unknown)":
         (("pattern-steady-wind", "pattern-steady-wind-fast"), "unknown-steady", 1.20),
 }
-"""Calibrations without a wind tunnel (issue 8): the plan of ``windd plan-calibration`` flown
+"""Calibrations without a wind tunnel: the plan of ``windd plan-calibration`` flown
 in still air (truth ``still``) and in a 4 m/s turbulent wind the calibrator is not told
 (``--truth unknown-steady``); each must score within its ratio of the tunnel-calibrated
 reference row on every RMSE figure (direction in still air excepted), or beyond it by less

@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 NOMINAL_HZ = {"HIGHRES_IMU": 100.0, "ATTITUDE": 50.0, "LOCAL_POSITION_NED": 30.0,
               "ESC_TELEMETRY_1_TO_4": 50.0}
-"""Issue 4's realistic input rates; ``--factor`` multiplies them."""
+"""The realistic input rates of a flight controller's telemetry; ``--factor`` multiplies them."""
 SIOCOUTQ = getattr(termios, "TIOCOUTQ", 0x5411)
 
 

@@ -1,4 +1,4 @@
-"""Figures of the in-flight force-offset rows of tools/bench_accuracy.py (issue 15).
+"""Figures of the in-flight force-offset rows of tools/bench_accuracy.py.
 
 * :func:`learning_ratios`: per RMSE figure, the offset-learning row's mean over the seeds
   divided by the still-air-trimmed row's (the flights that start in still air); the

@@ -74,7 +74,7 @@ def test_lag_matching_helps_in_dynamic_flight(quick: dict, airframe: str) -> Non
 # In this quick configuration (tunnel-sweep-short calibration, one seed) every validation
 # flight draws its own sensor errors, so its force offset (IMU turn-on offset, the attitude
 # estimate's level error) is one no calibration has seen: at low airspeed that offset over
-# the drag slope is the wind error (issue 15). windd hybrid TPS (the compared row) loses only
+# the drag slope is the wind error. windd hybrid TPS (the compared row) loses only
 # figures the offset dominates: there the still-air trim, which removes the offset, cuts
 # windd's own error at least OFFSET_DOMINATED times — or it is a near tie (NEAR_TIE). A
 # loss anywhere else (or on a figure without a trimmed row) fails, on either airframe, but

@@ -1,4 +1,4 @@
-"""Calibration in an unknown steady wind (issue 8): the wind and the map from the pattern's
+"""Calibration in an unknown steady wind: the wind and the map from the pattern's
 legs alone, and refusals with a suggestion when the legs cannot separate them."""
 
 import json

@@ -31,7 +31,7 @@ def _settled(out, seconds: float = 15.0) -> np.ndarray:
 def test_constant_velocity_in_still_air_reports_zero_wind(model: WindModel, form: str,
                                                           speed: float, heading_deg: float,
                                                           yaw_deg: float) -> None:
-    """Seed issue 4: A_w = A_r + v, so a vehicle moving at v in still air reports zero wind."""
+    """A_w = A_r + v, so a vehicle moving at v in still air reports zero wind."""
     n = 2000
     h = math.radians(heading_deg)
     vel = np.tile([speed * math.cos(h), speed * math.sin(h), 0.0], (n, 1))

@@ -33,14 +33,14 @@ def test_force_step_tracked_with_first_order_time_constant(mass: float, gain: fl
 
 
 def test_discrete_gain_is_dt_k_over_m_not_half() -> None:
-    """Seed issue 2: α = δt·k/m (the continuous law L = K M⁻¹), not δt·k/(2m)."""
+    """α = δt·k/m (the continuous law L = K M⁻¹), not δt·k/(2m)."""
     assert observer_alpha(6.5, (13.0, 13.0, 13.0), 0.02) == pytest.approx((0.04,) * 3)
     with pytest.raises(ValueError):
         observer_alpha(1.0, (100.0, 1.0, 1.0), 0.02)
 
 
 def test_unforced_hover_measures_zero_force() -> None:
-    """Seed issue 1: with a_imu = (0, 0, −g0) and thrust m·g0, f_e = 0 (not 2 m g0)."""
+    """With a_imu = (0, 0, −g0) and thrust m·g0, f_e = 0 (not 2 m g0)."""
     dcm = quat_to_dcm(*euler_to_quat(0.0, 0.0, 1.2))
     f = measured_force(dcm, (0.0, 0.0, -G0), 6.5 * G0, 6.5)
     assert f == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)

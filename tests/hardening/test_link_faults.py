@@ -8,7 +8,7 @@ their valid estimates stay near the truth (no poisoned numbers).
 
 Recovery bounds (s after the inputs are back): :data:`RECOVER_S` = the estimator's reset on
 the gap + its 2 s warm-up + reconnect backoff (≤ 1 s in these configs) + slack.
-Run with ``-s`` to see the measured times (RELIABILITY.md).
+Run with ``-s`` to see the measured times (docs/reliability.md).
 """
 
 from __future__ import annotations

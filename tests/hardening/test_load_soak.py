@@ -4,7 +4,7 @@ bounded and its memory does not grow.
 
 Bounds here are looser than the tools' targets where the shared 2-core test machine makes
 single figures noisy (other jobs run at the same time); the tools report the real figures
-(RELIABILITY.md)."""
+(docs/reliability.md)."""
 
 from __future__ import annotations
 

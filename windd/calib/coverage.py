@@ -5,8 +5,8 @@ m/s) and by the direction the air comes from relative to the nose (deg, clockwis
 nose: 0 = head-on, 90 = from the right), in sectors of ``sector_deg``. Vertical: the levels
 of A_r,z (rounded m/s; positive = air moving down past the vehicle, as in a climb).
 A speed level is "missing" if none of 0..max level has points; a sector is missing if a
-level > 0 has no point in it. Issue 8 (calibration from ordinary flights) reads the same
-structure to tell the operator which legs to add.
+level > 0 has no point in it. The calibration report reads the same structure to tell the
+operator which legs to add.
 """
 
 from __future__ import annotations

@@ -4,18 +4,18 @@ Rigid-body translation m p̈ = −u_f z_B + m g0 e3 + f_e gives the measured ext
 
     f_e,meas = m p̈ + u_f z_B − m g0 e3 = R (m a_imu + u_f e3)     (NED, N)
 
-with a_imu the accelerometer's specific force in FRD. (Seed issue 1: the paper writes
-"− g" with g = −m g0 e3, i.e. + m g0 e3 — a sign flip of gravity; the form above is the one
-that gives f_e = 0 in an unforced hover, pinned by tests.)
+with a_imu the accelerometer's specific force in FRD. (The paper writes "− g" with
+g = −m g0 e3, i.e. + m g0 e3 — a sign flip of gravity; the form above is the one that gives
+f_e = 0 in an unforced hover, pinned by tests.)
 
 The observer is the force part of the paper's DOB, discretised by forward Euler at the
 fixed tick δt with gain K = diag(k_x, k_y, k_z) in kg/s:
 
     f̂(k+1) = (I − δt K/m) f̂(k) + (δt K/m) f_e,meas(k)
 
-a first-order low-pass per axis with time constant τ = m/k. (Seed issue 2: the paper's
-δt/(2m) factor would halve the gain that the continuous-time law L = K M⁻¹ prescribes; here
-``gain_kg_s`` means exactly the continuous K, so τ = m/k.) The state after a step is
+a first-order low-pass per axis with time constant τ = m/k. (The paper's δt/(2m) factor
+would halve the gain that the continuous-time law L = K M⁻¹ prescribes; here ``gain_kg_s``
+means exactly the continuous K, so τ = m/k.) The state after a step is
 f̂(k+1) — the estimate having absorbed measurement k — and a reset initialises it to the
 first measurement so that no artificial transient appears.
 """
@@ -169,7 +169,7 @@ def first_order_batch(x: np.ndarray, alpha: tuple[float, ...], warm_start: bool 
     """y(k) = y(k−1) + α (x(k) − y(k−1)), y(0) = x(0), per column of ``x`` (N, C);
     ``warm_start``: with gain max(α, 1/(k+1)) at step k (see :class:`ForceObserver`)."""
     # Imported here, not at the top: scipy.signal (with scipy.stats) costs the daemon, which
-    # never runs batches, ~26 MB of RSS and ~0.5 s of start-up (RELIABILITY.md).
+    # never runs batches, ~26 MB of RSS and ~0.5 s of start-up (docs/reliability.md).
     from scipy.signal import lfilter
 
     x = np.asarray(x, float)

@@ -1,4 +1,4 @@
-"""windd.sim — the SITL-style simulated multirotor (issue 3).
+"""windd.sim — the SITL-style simulated multirotor.
 
 Physics half: ``airframes`` (hidden truth), ``aero``, ``wind_field``, ``dynamics``,
 ``controller``, ``trajectories``, ``sensors``, ``scenarios``, ``vehicle`` (``SimVehicle``,
