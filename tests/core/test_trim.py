@@ -78,16 +78,21 @@ def _turning_hover(wind: np.ndarray, offset_m_s2: tuple[float, float], seconds: 
     return SampleBatch(b.time_us, b.q, acc, b.vel_n, b.thrust, b.flags)
 
 
-def test_a_360_degree_turn_in_wind_measures_the_offset_a_still_air_trim_cannot(model) -> None:
-    wind = np.array([2.5, -1.5, 0.0])
-    off = (0.04, -0.03)                      # m/s²: 0.26 N and −0.20 N on the 6.5 kg vehicle
-    b = _turning_hover(wind, off, 50.0, 460.0)
+def _trim_over(b: SampleBatch, model) -> tuple[WindEstimator, object]:
+    """The estimator over ``b`` with a trim marked from its 150th tick to its end."""
     est = WindEstimator(synthetic.params(), model)
     for i in range(len(b)):
         if i == 150:
             est.trim_start(int(b.time_us[i]))
         est.step(b.row(i))
-    r = est.trim_finish(int(b.time_us[-1]) + 20_000)
+    return est, est.trim_finish(int(b.time_us[-1]) + 20_000)
+
+
+def test_a_360_degree_turn_in_wind_measures_the_offset_a_still_air_trim_cannot(model) -> None:
+    wind = np.array([2.5, -1.5, 0.0])
+    off = (0.04, -0.03)                      # m/s²: 0.26 N and −0.20 N on the 6.5 kg vehicle
+    b = _turning_hover(wind, off, 50.0, 460.0)
+    est, r = _trim_over(b, model)
     assert r.accepted and r.kind == "rotation", r.reason
     assert r.heading_range_deg > 360
     # the calibration's own flights had none of this offset: it is all the trim's
@@ -128,12 +133,7 @@ def test_one_full_turn_is_a_rotation_trim_and_z_is_trimmed_only_in_light_wind(
     rotation trim; its vertical part is measured only when the wind it found is light."""
     # the mark keeps the last 34 s (after 3 s unmarked and 3 s of settling): 357° of turn
     b = _turning_hover(np.array(wind), (0.04, -0.03), 40.0, 357.0 * 40.0 / 34.0)
-    est = WindEstimator(synthetic.params(), model)
-    for i in range(len(b)):
-        if i == 150:
-            est.trim_start(int(b.time_us[i]))
-        est.step(b.row(i))
-    r = est.trim_finish(int(b.time_us[-1]) + 20_000)
+    _, r = _trim_over(b, model)
     assert r.accepted and r.kind == "rotation", r.reason
     assert 300 < r.heading_range_deg < 360
     assert r.vertical_trimmed is vertical and r.as_dict()["vertical_trimmed"] is vertical
