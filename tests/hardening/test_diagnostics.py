@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 from tests.hardening.fuzzing import Hover, Pipeline, _mav, heartbeat
-from tests.service.harness import DaemonThread, GcsListener, daemon_config, sim_vehicle, wait_for
+from tests.service.harness import (
+    DaemonThread,
+    GcsListener,
+    daemon_config,
+    log_events,
+    sim_vehicle,
+    wait_for,
+)
 from windd.mavlink.decode import UNKNOWN_IDS_KEPT
 from windd.mavlink.dialect import dialect
 from windd.schema import load
@@ -22,16 +29,6 @@ START_S = 225.0
 KEY = bytes(range(32))
 
 
-def _events(text: str, name: str) -> list[dict]:
-    out = []
-    for line in text.splitlines():
-        try:
-            e = json.loads(line)
-        except ValueError:
-            continue
-        if e.get("event") == name:
-            out.append(e)
-    return out
 
 
 def _unknown_id_frames(n: int, seed: int = 0) -> list[bytes]:
@@ -100,7 +97,7 @@ def test_a_spike_of_rejections_is_warned_about_rate_limited(_fresh_log_stream):
     _check(pl, 130.0)
     _spike(pl, hover, 50)
     _check(pl, 131.0)  # after the 30 s interval: warned, with what came in between
-    warned = _events(_fresh_log_stream.getvalue(), "frames_rejected")
+    warned = log_events(_fresh_log_stream.getvalue(), "frames_rejected")
     assert [w["kind"] for w in warned] == ["out_of_range", "out_of_range"], warned
     assert warned[0]["frames"] == 200 and "LOCAL_POSITION_NED 200" in warned[0]["types"]
     assert warned[1]["frames"] == 50 and warned[1]["since_last_warning"] == 250
@@ -131,10 +128,10 @@ def test_signing_rejections_say_which_system_and_why(tmp_path, vehicle_key, why)
                     "key_file": str(_key_file(tmp_path)),
                     "timestamp_file": str(tmp_path / "ts")})))
             with DaemonThread(cfg, log_path=log):
-                assert wait_for(lambda: bool(_events(log.read_text(), "signing_rejected")),
+                assert wait_for(lambda: bool(log_events(log.read_text(), "signing_rejected")),
                                 60)
     finally:
         gcs.close()
-    ev = _events(log.read_text(), "signing_rejected")[0]
+    ev = log_events(log.read_text(), "signing_rejected")[0]
     assert ev["system_id"] == 1 and ev["reason"] == why
     assert ev["text"] == f"{ev['frames']} frames from system 1 rejected: {why}"

@@ -9,7 +9,6 @@ another address, or — as a router merging two vehicles would — from the vehi
 from __future__ import annotations
 
 import itertools
-import json
 
 import pytest
 from udp_tools import Sender, UdpRelay, second_vehicle
@@ -19,6 +18,7 @@ from tests.service.harness import (
     GcsListener,
     daemon_config,
     free_udp_port,
+    log_events,
     sim_vehicle,
     wait_for,
 )
@@ -27,16 +27,6 @@ from windd.service.vehicle_lock import VehicleLock
 START_S = 225.0  # tunnel-validation, steady 8 m/s
 
 
-def _events(path, name):
-    out = []
-    for line in path.read_text().splitlines():
-        try:
-            e = json.loads(line)
-        except ValueError:
-            continue
-        if e.get("event") == name:
-            out.append(e)
-    return out
 
 
 @pytest.mark.timeout(480)
@@ -83,9 +73,9 @@ def test_a_second_vehicle_on_the_link_is_ignored(tmp_path, via):
     assert stamps[-1] > box["boot_us"]  # the vehicle's clock (225 s in), not the intruder's 3 s
     during = gcs.wind[n_before:]
     assert sum(w.valid for w in during) > 0.95 * len(during)
-    locked = _events(log, "vehicle_locked")
+    locked = log_events(log.read_text(), "vehicle_locked")
     assert len(locked) == 1 and locked[0]["system_id"] == 1 and "first" in locked[0]["why"]
-    ignored = _events(log, "other_vehicle_ignored")
+    ignored = log_events(log.read_text(), "other_vehicle_ignored")
     assert len(ignored) == 1 and ignored[0]["system_id"] == 9
 
 

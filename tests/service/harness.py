@@ -158,3 +158,18 @@ def truth_at(out: Path, time_us) -> Any:
     tr = np.loadtxt(out / "truth.csv", delimiter=",", skiprows=1, ndmin=2)
     t = np.asarray(time_us, float)
     return np.column_stack([np.interp(t, tr[:, 0] * 1e6, tr[:, 1 + j]) for j in range(3)])
+
+
+def log_events(text: str, name: str) -> list[dict]:
+    """The JSON log lines of ``text`` whose ``event`` is ``name`` (other lines skipped)."""
+    import json
+
+    out = []
+    for line in text.splitlines():
+        try:
+            e = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(e, dict) and e.get("event") == name:
+            out.append(e)
+    return out
