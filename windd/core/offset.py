@@ -61,8 +61,12 @@ class OffsetParams:
     bound_n: float = 0.6
     heading_window_s: float = 60.0
     min_heading_spread: float = 0.5
-    meas_floor_m_s: float = 0.1
-    """Floor of the measurement noise per axis (m/s), added to the map's residual σ."""
+    meas_floor_m_s: float = 0.5
+    """Noise of one reading per axis (m/s), added in quadrature to the map's residual σ: the
+    fast turbulence and the estimate's lag error that the wind's random walk does not follow
+    (a few tenths of m/s in light outdoor air), correlated over seconds while the filter
+    reads every ``update_every_s``. Smaller values let heading-correlated gusts into the
+    offset (measured: outdoor hover and circle, tools/offset_noise_sweep.py)."""
 
     def __post_init__(self) -> None:
         for name in ("update_every_s", "wind_walk_m_s", "bound_n", "heading_window_s",
