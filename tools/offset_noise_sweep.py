@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
+from accuracy_metrics import interp_rows  # noqa: E402
 from bench_common import report  # noqa: E402
 
 from windd.config import load_vehicle  # noqa: E402
@@ -60,8 +61,7 @@ def sweep(work: Path, airframe: str, scenarios: list[str], floors: list[float]
                                           **({} if k == "off" else {"meas_floor_m_s": float(k)}))
                 p = dataclasses.replace(base, form="hybrid", frame=model.frame, offset=off)
                 e = WindEstimator(p, model).run_batch(samples)
-                tw = np.stack([np.interp(e.time_us, truth.time_us, truth.wind_n[:, j])
-                               for j in range(2)], axis=1)
+                tw = interp_rows(truth.time_us, truth.wind_n[:, :2], e.time_us)
                 ok = e.valid & (e.time_us > e.time_us[0] + SKIP_S * 1e6)
                 low = ok & (np.hypot(tw[:, 0], tw[:, 1]) <= LOW_WIND_M_S)
                 sq = ((e.wind_n[:, :2] - tw) ** 2).sum(axis=1)

@@ -215,4 +215,4 @@ class TrimCollector:
                           + " N: the airframe or its sensors changed; recalibrate")
         return TrimResult(True, tuple(float(x) for x in trim), mean, "", len(f),  # type: ignore[arg-type]
                           sd, kind, sd_xy, wind, turned,  # type: ignore[arg-type]
-                          vertical_trimmed=not rotation or vertical)
+                          vertical_trimmed=vertical)
