@@ -170,15 +170,16 @@ def run(args: argparse.Namespace) -> int:
 
         for p in write_report(result, args.report):
             print(f"wrote {p}")
+    frame = f"{m.frame} frame"  # the map frame C the forces are in
     for w in m.meta.get("log_force_offsets_n", []):
         x, y, z = w["shift_n"]
         if not w["shifted"]:
             what = "not shifted (no zero-airspeed points with a known truth)"
         elif w.get("from") == "map":
-            what = (f"shifted {x:+.3f} {y:+.3f} N (x y, heading frame), found from the map "
+            what = (f"shifted {x:+.3f} {y:+.3f} N (x y, {frame}), found from the map "
                     f"(unknown wind: no known zero)")
         else:
-            what = (f"shifted {x:+.3f} {y:+.3f} {z:+.3f} N (x y z, heading frame) to the "
+            what = (f"shifted {x:+.3f} {y:+.3f} {z:+.3f} N (x y z, {frame}) to the "
                     f"logs' common zero")
         print(f"log offset: {w['log']}: {what}; {w['zero_points']} zero-airspeed point(s)")
     for w in result.wind_windows:
