@@ -43,7 +43,7 @@ the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py
 against the wind at the vehicle (truth.csv; the tunnel: its steady levels) lies within ±1σ
 and ±2σ, horizontal (|e_h| ≤ k√2σ_h) and vertical (|e_z| ≤ kσ_v): ``sigma_cover_1``,
 ``sigma_cover_2``, ``sigma_cover_v_1``, ``sigma_cover_v_2`` {airframe: {scenario: share}}
-for :data:`COMPARED_ROW`, ``sigma_cover_by_row`` for every windd row.
+for :data:`SIGMA_ROW` (windd as shipped), ``sigma_cover_by_row`` for every windd row.
 
 Prints, per airframe, one table per experiment — rows: windd scalar TPS, windd vector TPS,
 windd vector without lag matching, windd hybrid TPS, the offset rows, the levels-CV row,
@@ -153,6 +153,9 @@ in-flight offset filter learns the flight's force offset as the heading turns; n
 ROTATION_TRIM_ROW = "windd hybrid TPS, rotation trim"
 """The compared row trimmed over the opening turn (:data:`ROTATION_TRIM_S`)."""
 OFFSET_ROWS = (OFFSET_LEARNING_ROW, ROTATION_TRIM_ROW)
+SIGMA_ROW = OFFSET_LEARNING_ROW
+"""The row whose σ coverage is ``sigma_cover_*``: windd as shipped (the vehicle file's
+defaults: hybrid form, offset learning on), whose σ carries the filter's covariance."""
 LEVELS_CV_ROW = "windd hybrid TPS, λ by leave-one-level-out CV"
 """The compared row calibrated with ``windd calibrate --cv levels`` (same logs): λ of the
 TPS chosen leaving one speed level out, which sees each level's share of the calibration
@@ -411,12 +414,11 @@ def trimmed_windd_rows(extra_models: dict[str, Path] | None, levels_cv: bool = F
 
 def _variant_vehicle(base: Path, form: str, lag: bool, out: Path, learning: bool = False
                      ) -> Path:
-    """``base`` with ``filter.form``, ``filter.lag_matching`` and (``learning``)
-    ``offset_learning.enabled`` set, written to ``out``."""
+    """``base`` with ``filter.form``, ``filter.lag_matching`` and ``offset_learning.enabled``
+    (``learning``) set, written to ``out``."""
     data = yaml.safe_load(base.read_text()) or {}
     data.setdefault("filter", {}).update(form=form, lag_matching=lag)
-    if learning:
-        data.setdefault("offset_learning", {})["enabled"] = True
+    data.setdefault("offset_learning", {})["enabled"] = learning
     out.write_text(yaml.safe_dump(data, sort_keys=False))
     return out
 
@@ -839,7 +841,7 @@ def summarize(run: AirframeRun, scenarios: list[str], patterns: bool) -> tuple[d
 
 
 def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
-    """The issue-15 figures of one airframe: σ coverage of :data:`COMPARED_ROW` and of every
+    """The issue-15 figures of one airframe: σ coverage of :data:`SIGMA_ROW` and of every
     windd row, the offset-learning ratios and gains, the low-wind errors behind them."""
     agg = aggregate(run.per_seed)
     cov = aggregate(run.coverage)
@@ -848,7 +850,7 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
     ratios = offset_figures.learning_ratios(agg.get(OFFSET_LEARNING_ROW, {}),
                                             agg.get(COMPARED_ROW + TRIM, {}), trim_sc,
                                             _leaves, _undefined)
-    out: dict = {k: {sc: _mean_of(_get(cov, COMPARED_ROW, sc, k)) for sc in scenarios}
+    out: dict = {k: {sc: _mean_of(_get(cov, SIGMA_ROW, sc, k)) for sc in scenarios}
                  for k in COVERAGE_KEYS}
     out.update(sigma_cover_by_row=cov, vertical_by_row=aggregate(run.vertical),
                offset_learning_ratio=ratios,

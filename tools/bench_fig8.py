@@ -45,7 +45,7 @@ from windd.cli import single_blas_thread
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.estimator import WindEstimator
 from windd.evaluation.metrics import horizontal_coverage
-from windd.pipeline.run import align_log, read_vehicle_log
+from windd.pipeline.run import align_log, log_estimator_params, read_vehicle_log
 from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
 from windd.sim.scenarios import FAN_PREROLL_S, FAN_SPEEDS_MPS, FIG8_S
@@ -122,11 +122,11 @@ def _score_mask(t_s: np.ndarray) -> np.ndarray:
 
 def _errors(vehicle: VehicleConfig, model, dirs: list[Path]) -> dict[str, np.ndarray]:
     """windd's horizontal errors (M, 2) against the fans' wind, and σ_h (M,), pooled."""
-    est = WindEstimator(vehicle.estimator_params(), model)
     errs, sig = [], []
     for d in dirs:
-        s = _samples(vehicle, d)
-        e = est.run_batch(s)
+        log = read_vehicle_log(d / "flight.csv", vehicle)
+        s = align_log(log, vehicle.filter.rate_hz)
+        e = WindEstimator(log_estimator_params(vehicle, log), model).run_batch(s)
         t = s.time_us / 1e6
         sel = _score_mask(t) & e.valid
         truth = load_truth(d / "wind_nominal.csv").wind_at(s.time_us)

@@ -119,7 +119,7 @@ def one_seed(work: Path, seed: int, fast_passes: int = 0) -> dict:
     def refit(ar_c: np.ndarray):
         table = CalibrationTable(p.f_c, ar_c, group=p.speed_level)
         return fit_wind_model(table, vehicle.name, "vector",
-                              force_bias_sd_n=vehicle.force_bias_sd_n,
+                              force_bias_sd_n=vehicle.horizontal_bias_sd_n("heading"),
                               horizontal_input=vehicle.observer.horizontal_input)
 
     shift = frames.ned_to_heading_batch(np.broadcast_to(w_true - w_found, (len(p), 2)), yaw)

@@ -28,7 +28,7 @@ from windd.core.modes import (
     one_of,
 )
 from windd.core.observer import G0
-from windd.core.offset import OffsetParams
+from windd.core.offset import OffsetParams, attitude_enters_force
 from windd.core.thrust import DirectThrust, PwmThrust, RpmThrust, ThrustModel
 from windd.mavlink.decode import InputLimits
 from windd.schema import ConfigError, load
@@ -162,9 +162,13 @@ class UncertaintyConfig:
     thrust_repeat: float = field(default=0.005, metadata={"min": 0, "max": 0.5})
     level_error_deg: float = field(default=0.2, metadata={"min": 0, "max": 5})
     """Flight-to-flight repeatability of the attitude estimate's level (deg): a tilt error
-    θ puts m g sin θ into the horizontal force (0.2° on a 6.5 kg vehicle: 0.22 N)."""
+    θ puts m g sin θ (0.2° on a 6.5 kg vehicle: 0.22 N) into a horizontal force that
+    contains the attitude estimate — the heading frame's ``full`` input, or acceleration
+    derived from velocity — and nothing into the body frame's accelerometer force (the
+    default), whose prior is ``accel_repeat_m_s2`` alone."""
     level_wander_deg: float = field(default=0.15, metadata={"min": 0, "max": 5})
-    """SD of the level error's slow wander within a flight (deg)."""
+    """SD of the level error's slow wander within a flight (deg); where the level error
+    enters, as above."""
     level_wander_tau_s: float = field(default=30.0, metadata={"gt": 0, "max": 3600})
     """Its time constant (s)."""
 
@@ -173,9 +177,10 @@ class UncertaintyConfig:
 class OffsetLearningConfig:
     """The in-flight force-offset filter (:mod:`windd.core.offset`): learns the flight's
     body-fixed force offset from heading changes (turns, circles, a 360° yaw), in wind.
-    Off by default; the prior is the ``uncertainty`` section's repeatability."""
+    On by default (it learns only while the heading turns, so a flight at one heading is
+    estimated as without it); the prior is the ``uncertainty`` section's repeatability."""
 
-    enabled: bool = False
+    enabled: bool = True
     update_every_s: float = field(default=0.5, metadata={"gt": 0, "max": 10})
     wind_walk_m_s: float = field(default=0.15, metadata={"gt": 0, "max": 10})
     """How fast the wind may change, m/s per √s (turbulence: about σ·√(2/T))."""
@@ -187,10 +192,11 @@ class OffsetLearningConfig:
     min_heading_spread: float = field(default=0.5, metadata={"min": 0, "max": 1})
     """Heading spread 1 − |mean e^{iψ}| over the window from which the offset is learnt."""
 
-    def params(self, prior_sd_n: tuple[float, float, float],
+    def params(self, prior_sd_n: tuple[float, float, float], level_sd_n: tuple[float, float],
                wander_sd_n: tuple[float, float], wander_tau_s: float) -> OffsetParams:
         return OffsetParams(self.enabled, self.update_every_s, self.wind_walk_m_s,
-                            self.offset_walk_n, prior_sd_n[:2], wander_sd_n, wander_tau_s,
+                            self.offset_walk_n, prior_sd_n[:2], level_sd_n=level_sd_n,
+                            wander_sd_n=wander_sd_n, wander_tau_s=wander_tau_s,
                             prior_sd_z_n=prior_sd_n[2], bound_n=self.bound_n,
                             heading_window_s=self.heading_window_s,
                             min_heading_spread=self.min_heading_spread)
@@ -262,12 +268,29 @@ class VehicleConfig:
 
     @property
     def force_bias_sd_n(self) -> tuple[float, float, float]:
-        """Flight-to-flight SD (N) of the observer's force offset per NED axis."""
+        """Flight-to-flight SD (N) of the observer's force offset that every force carries,
+        per axis: the accelerometer's offset (x, y), with the thrust curve's drift (z).
+        Where the attitude enters the horizontal force, :attr:`level_sd_n` joins x and y
+        (:meth:`horizontal_bias_sd_n`)."""
         u = self.uncertainty
         acc = u.accel_repeat_m_s2 * self.mass_kg
-        a = math.hypot(acc, self.mass_kg * G0 * math.sin(math.radians(u.level_error_deg)))
         z = math.hypot(acc, u.thrust_repeat * self.mass_kg * G0)
-        return (a, a, z)
+        return (acc, acc, z)
+
+    @property
+    def level_sd_n(self) -> float:
+        """SD (N) of the level error's horizontal force, m g sin ε."""
+        return self.mass_kg * G0 * math.sin(math.radians(self.uncertainty.level_error_deg))
+
+    def horizontal_bias_sd_n(self, frame: str) -> tuple[float, float, float]:
+        """:attr:`force_bias_sd_n` of a map in ``frame`` with this vehicle's horizontal
+        input: the level error joins x and y where the attitude enters the force
+        (:func:`~windd.core.offset.attitude_enters_force`)."""
+        x, y, z = self.force_bias_sd_n
+        if not attitude_enters_force(frame, self.observer.horizontal_input):
+            return (x, y, z)
+        lv = self.level_sd_n
+        return (math.hypot(x, lv), math.hypot(y, lv), z)
 
     @property
     def wander_sd_n(self) -> float:
@@ -289,7 +312,7 @@ class VehicleConfig:
             warmup_s=f.warmup_s,
             horizontal_input=self.observer.horizontal_input,
             offset=self.offset_learning.params(
-                self.force_bias_sd_n, (self.wander_sd_n,) * 2,
+                self.force_bias_sd_n, (self.level_sd_n,) * 2, (self.wander_sd_n,) * 2,
                 self.uncertainty.level_wander_tau_s),
             wind_h_max_m_s=self.limits.wind_h_max_m_s,
             wind_v_max_m_s=self.limits.wind_v_max_m_s,

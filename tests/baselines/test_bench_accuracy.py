@@ -141,7 +141,7 @@ COVERAGE = ("sigma_cover_1", "sigma_cover_2", "sigma_cover_v_1", "sigma_cover_v_
 @pytest.mark.parametrize("airframe", AIRFRAMES)
 def test_sigma_coverage_is_a_share_per_airframe_and_scenario(quick: dict,
                                                              airframe: str) -> None:
-    """Every scenario has σ coverage of the compared row, horizontal and vertical, each a
+    """Every scenario has σ coverage of the shipped row, horizontal and vertical, each a
     share in [0, 1] with ±2σ covering at least what ±1σ does; so has every windd row."""
     js = quick["json"]
     for k in COVERAGE:

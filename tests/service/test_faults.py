@@ -70,7 +70,7 @@ def test_reboot_resets_and_rerequests(tmp_path):
     finally:
         gcs.close()
     off = snap["offset"]       # the force offset in use is in every counters log line
-    assert off["enabled"] is False and len(off["b_n"]) == 2 and off["updates"] == 0
+    assert off["enabled"] is True and len(off["b_n"]) == 2 and off["updates"] == 0  # no turn yet
     c = snap["counters"]
     assert c["request_rounds"] == 2, c
     assert c["interval_accepted"] == 8, c

@@ -176,7 +176,7 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
                                  points.speed_level, points.load, points.weight, points.block)
         say(f"fitting {len(points)} points (λ, load and vertical degrees by {o.cv} CV)")
         return fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
-                              force_bias_sd_n=vehicle.force_bias_sd_n,
+                              force_bias_sd_n=vehicle.horizontal_bias_sd_n(o.frame),
                               horizontal_input=vehicle.observer.horizontal_input, cv=o.cv,
                               frame=o.frame, load=o.load, max_centres=o.max_centres,
                               sigma_bias="live")

@@ -63,7 +63,7 @@ from windd.core.observer import (
     measured_force,
     observer_alpha,
 )
-from windd.core.offset import OffsetParams, OffsetState
+from windd.core.offset import OffsetParams, OffsetState, attitude_enters_force
 from windd.core.offset_tracker import OffsetTracker
 from windd.core.telemetry import Sample, SampleFlag
 from windd.core.trim import TrimParams, TrimResult
@@ -100,8 +100,9 @@ class WindEstimator(BatchEstimation):
         self._vobs = ChannelFilter(a, warm_start=True)      # heading frame: NED velocity
         self._lobs = ChannelFilter(a[2:], warm_start=True)  # heading frame: load factor
         self._chf = ChannelFilter(self._alpha_ch, warm_start=True)  # body frame: all
-        self._off = OffsetTracker(params.offset or OffsetParams(), params.dt_s)
         self.frame = params.frame or DEFAULT_FRAME
+        self._off = OffsetTracker((params.offset or OffsetParams()).for_force(
+            attitude_enters_force(self.frame, params.horizontal_input)), params.dt_s)
         self.set_model(model)
         self.reset()
 
@@ -123,8 +124,11 @@ class WindEstimator(BatchEstimation):
         if model is not None and form == "hybrid" and model.direction is None:
             raise ModelMismatchError("the hybrid form needs a model with a direction model "
                                      "(fit_wind_model or a model file of schema ≥ 1 gives one)")
-        if frame != self.frame:
+        off = (p.offset or OffsetParams()).for_force(
+            attitude_enters_force(frame, p.horizontal_input))
+        if frame != self.frame or off != self._off.params:
             self.frame = frame
+            self._off = OffsetTracker(off, p.dt_s)
             self.reset()
         self.model = model
         self._form = form

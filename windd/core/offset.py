@@ -19,7 +19,9 @@ and gusts). The offset has two parts: c, the flight's constant (turn-on offset, 
 attitude estimate's level error at take-off; prior: zero with the vehicle's repeatability
 ``prior_sd_n``, drifting by ``offset_walk_n``), and g, the attitude estimate's slow wander
 within the flight (first-order Markov: SD ``wander_sd_n``, time constant
-``wander_tau_s``) — hardly observable, but it belongs in σ.
+``wander_tau_s``) — hardly observable, but it belongs in σ. The level error and its wander
+are there only where the attitude enters the horizontal force (:meth:`OffsetParams.for_force`):
+the body frame's force is the accelerometer's m a_x, m a_y, which no attitude error moves.
 
 The offset is updated only while the heading has turned enough to separate it from the
 wind: the heading spread 1 − |E[e^{iψ}]| over an exponential window of ``heading_window_s``
@@ -34,7 +36,7 @@ estimator at fixed ticks, so the batch and streaming paths agree.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -50,9 +52,17 @@ class OffsetParams:
     offset_walk_n: float = 0.001
     """Offset random walk, N per √s (temperature drift)."""
     prior_sd_n: tuple[float, float] = (0.12, 0.12)
-    """SD of the flight's constant offset before anything is learnt (N, body x and y)."""
+    """SD of the flight's constant offset before anything is learnt (N, body x and y): the
+    accelerometer's turn-on offset, which every horizontal force carries."""
+    level_sd_n: tuple[float, float] = (0.0, 0.0)
+    """SD of the attitude estimate's level error as a force, m g sin ε (N, x and y): in the
+    prior only where the attitude enters the horizontal force (:meth:`for_force`)."""
     wander_sd_n: tuple[float, float] = (0.1, 0.1)
-    """SD of the offset's wander within a flight (N, body x and y)."""
+    """SD of the level error's wander within a flight (N, x and y); likewise."""
+    attitude_in_force: bool | None = None
+    """Whether the estimated attitude enters the horizontal force the map reads; None: from
+    the map frame and the horizontal input (:func:`attitude_enters_force`). True for
+    acceleration derived from velocity, a = Rᵀ(dv/dt − g e₃), where ε turns g into it."""
     wander_tau_s: float = 30.0
     """Time constant of that wander (s)."""
     prior_sd_z_n: float = 0.3
@@ -74,11 +84,37 @@ class OffsetParams:
             if not getattr(self, name) > 0:
                 raise ValueError(f"offset parameter {name} must be > 0, got "
                                  f"{getattr(self, name)!r}")
-        if self.offset_walk_n < 0 or min(self.prior_sd_n) < 0 or min(self.wander_sd_n) < 0:
-            raise ValueError("offset_walk_n, prior_sd_n and wander_sd_n must be >= 0")
+        if (self.offset_walk_n < 0 or min(self.prior_sd_n) < 0 or min(self.wander_sd_n) < 0
+                or min(self.level_sd_n) < 0):
+            raise ValueError("offset_walk_n, prior_sd_n, level_sd_n and wander_sd_n must be "
+                             ">= 0")
         if not 0.0 <= self.min_heading_spread <= 1.0:
             raise ValueError(f"min_heading_spread must be in [0, 1], got "
                              f"{self.min_heading_spread!r}")
+
+
+    def for_force(self, attitude_in_force: bool) -> OffsetParams:
+        """These settings for a horizontal force that does or does not contain the attitude
+        estimate (:func:`attitude_enters_force`): with it the level error joins the
+        constant offset's prior and its wander stays; without it both leave (an error ε
+        only turns the small drag force by ε, second order). ``attitude_in_force`` set in
+        the params wins."""
+        enters = attitude_in_force if self.attitude_in_force is None else self.attitude_in_force
+        if enters:
+            prior = (math.hypot(self.prior_sd_n[0], self.level_sd_n[0]),
+                     math.hypot(self.prior_sd_n[1], self.level_sd_n[1]))
+            return replace(self, prior_sd_n=prior, level_sd_n=(0.0, 0.0),
+                           attitude_in_force=True)
+        return replace(self, level_sd_n=(0.0, 0.0), wander_sd_n=(0.0, 0.0),
+                       attitude_in_force=False)
+
+
+def attitude_enters_force(frame: str, horizontal_input: str) -> bool:
+    """Whether the estimated attitude enters the horizontal force a map reads, with an
+    accelerometer: the heading frame's ``full`` input R (m a + u e₃) turns the thrust
+    vector u e₃ by the estimate, so a level error ε adds m g sin ε (0.2° on 6.5 kg:
+    0.22 N); the body frame's (m a_x, m a_y) and the ``thrust-free`` input do not."""
+    return frame == "heading" and horizontal_input == "full"
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from windd.evaluation.progress import Progress
 from windd.evaluation.trim_replay import TrimMark, estimate_with_trims
 from windd.evaluation.variants import EstimatorVariant
 from windd.pipeline.errors import TruthError
-from windd.pipeline.run import align_log, read_vehicle_log_detailed
+from windd.pipeline.run import align_log, log_estimator_params, read_vehicle_log_detailed
 from windd.pipeline.truth import Truth
 
 if TYPE_CHECKING:
@@ -103,7 +103,7 @@ def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindMo
         samples = align_log(log, vehicle.filter.rate_hz)
     timings["align_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
-    params = vehicle.estimator_params()
+    params = log_estimator_params(vehicle, log)
     applied = []
     with prog.stage("estimating", 0.8, 0.9):
         if trims:

@@ -73,6 +73,17 @@ def _boots(log: TelemetryLog) -> list[TelemetryLog]:
     return out
 
 
+def log_estimator_params(vehicle: VehicleConfig, log: TelemetryLog) -> EstimatorParams:
+    """The vehicle's estimator parameters for ``log``: where the log has no accelerometer
+    (acceleration derived from velocity, a = Rᵀ(dv/dt − g e₃)) the attitude's level error
+    turns g into the force, so it joins the offset's prior
+    (:attr:`~windd.core.offset.OffsetParams.attitude_in_force`)."""
+    params = vehicle.estimator_params()
+    if log.accel_derived and params.offset is not None:
+        params = replace(params, offset=replace(params.offset, attitude_in_force=True))
+    return params
+
+
 def align_log(log: TelemetryLog, rate_hz: float, aligner: AlignerParams | None = None
               ) -> SampleBatch:
     """Tick-aligned samples (N ticks) of ``log`` at ``rate_hz``; see the module doc."""
