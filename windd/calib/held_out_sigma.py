@@ -11,7 +11,10 @@ with the truth at the ticks the fold held out: whole blocks of a time-resolved l
 settled ticks of a held-out steady segment. The per-axis RMS of those errors, binned by
 the estimate's airspeed, is the σ table (horizontal per form; vertical by the 3-D airspeed:
 edgewise inflow moves the vertical force too, so the vertical error grows with the
-horizontal airspeed as much as with the vertical). The
+horizontal airspeed as much as with the vertical), scaled by the one factor κ that makes
+it cover those errors most like a Gaussian σ does at ±1σ and ±2σ
+(:func:`~windd.core.uncertainty.gaussian_scale`: heavy-tailed errors are over-covered by
+their RMS at ±1σ; κ is in the summary). The
 flight-to-flight force offset, which no calibration sees in its own flights, is added by
 the estimator at run time (``sigma_bias = "live"``).
 """
@@ -27,7 +30,7 @@ from windd.calib.dataset import LogData, Points
 from windd.core.estimator import EstimatorParams, WindEstimator
 from windd.core.model_fit import cv_tests
 from windd.core.tps import TpsMap
-from windd.core.uncertainty import sigma_table
+from windd.core.uncertainty import gaussian_scale, scaled, sigma_table
 from windd.core.vertical import fit_vertical
 from windd.core.wind_model import FORMS, WindModel
 
@@ -148,12 +151,17 @@ def held_out_sigma(model: WindModel, logs: Sequence[LogData], points: Points,
             return {}, {"ticks": 0}
         sp = np.concatenate(sp_h[form])
         err = np.concatenate(e_h[form])
-        tables[form] = sigma_table(np.r_[sp, sp], np.r_[err[:, 0], err[:, 1]],
-                                   min_points=200)
+        rms = sigma_table(np.r_[sp, sp], np.r_[err[:, 0], err[:, 1]], min_points=200)
+        kappa = gaussian_scale(np.hypot(err[:, 0], err[:, 1]) / (np.sqrt(2.0) * rms(sp)))
+        tables[form] = scaled(rms, kappa)
         summary[f"rms_h_{form}_m_s"] = float(np.sqrt(np.mean(err**2)))
+        summary[f"kappa_h_{form}"] = kappa
     spv, ev = np.concatenate(sp_v), np.concatenate(e_v)
-    tables["vertical"] = sigma_table(spv, ev, min_points=200)
+    rms_v = sigma_table(spv, ev, min_points=200)
+    kappa_v = gaussian_scale(np.abs(ev) / rms_v(spv))
+    tables["vertical"] = scaled(rms_v, kappa_v)
     summary["rms_v_m_s"] = float(np.sqrt(np.mean(ev**2)))
+    summary["kappa_v"] = kappa_v
     summary["ticks"] = float(len(ev))
     return tables, summary
 

@@ -2,8 +2,9 @@
 
 σ comes from calibration: the cross-validated residuals of the force-to-wind map (its bias
 where the data leave it) plus the short-term noise of the streaming estimate in steady
-conditions, both binned by airspeed. Beyond the largest calibrated airspeed σ grows in
-proportion to the airspeed. The calibrated range is kept per direction sector of the
+conditions, both binned by airspeed (the σ pass scales a table to cover its held-out
+errors as a Gaussian σ would, :func:`gaussian_scale`). Beyond the largest calibrated
+airspeed σ grows in proportion to the airspeed. The calibrated range is kept per direction sector of the
 horizontal force in C, and as an interval of f_z; leaving it sets the extrapolation flag.
 """
 
@@ -85,6 +86,35 @@ def sigma_table(speed: np.ndarray, residual: np.ndarray, noise: np.ndarray | Non
             centres.append(float(np.mean(pend_s)))
             sigmas.append(max(math.sqrt(float(np.mean(pend_v))), floor))
     return SigmaTable(tuple(centres), tuple(sigmas))
+
+
+GAUSSIAN_SHARES = (0.6827, 0.9545)
+"""The shares of a Gaussian error within ±1σ and ±2σ."""
+
+
+def gaussian_scale(ratio: np.ndarray, grid: np.ndarray | None = None) -> float:
+    """κ such that σ·κ covers held-out errors most like a Gaussian σ does: ``ratio`` (M,)
+    each error over its table σ (|e_h| / √2σ_h horizontally, |e_z| / σ_v vertically);
+    κ minimises (P(r ≤ κ) − 0.6827)² + (P(r ≤ 2κ) − 0.9545)².
+
+    The RMS is the right σ of a Gaussian error; errors with heavier tails (a wind estimate
+    in manoeuvres, mostly small, sometimes lagging a gust) are covered by their RMS 75–80 %
+    at ±1σ and ~96 % at ±2σ, and WIND_COV's reader takes σ as a Gaussian's. The shares are
+    step functions of κ: a grid (0.5–2, step 0.005) finds the minimum exactly enough, where
+    a gradient optimiser (scipy.optimize) would stall on the steps. 1.0 without errors."""
+    r = np.sort(np.asarray(ratio, float)[np.isfinite(ratio)])
+    if not len(r):
+        return 1.0
+    k = np.arange(0.5, 2.0 + 1e-9, 0.005) if grid is None else np.asarray(grid, float)
+    p1 = np.searchsorted(r, k, side="right") / len(r)
+    p2 = np.searchsorted(r, 2 * k, side="right") / len(r)
+    cost = (p1 - GAUSSIAN_SHARES[0]) ** 2 + (p2 - GAUSSIAN_SHARES[1]) ** 2
+    return float(k[int(np.argmin(cost))])
+
+
+def scaled(table: SigmaTable, factor: float) -> SigmaTable:
+    """``table`` with every σ times ``factor``."""
+    return SigmaTable(table.speeds, tuple(v * factor for v in table.sigmas))
 
 
 SECTORS = 24
