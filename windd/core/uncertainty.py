@@ -4,8 +4,9 @@
 where the data leave it) plus the short-term noise of the streaming estimate in steady
 conditions, both binned by airspeed (the σ pass scales a table to cover its held-out
 errors as a Gaussian σ would, :func:`gaussian_scale`). Beyond the largest calibrated
-airspeed σ grows in proportion to the airspeed. The calibrated range is kept per direction sector of the
-horizontal force in C, and as an interval of f_z; leaving it sets the extrapolation flag.
+airspeed σ grows in proportion to the airspeed. The calibrated range is kept per direction
+sector of the horizontal force in C, and as an interval of f_z; leaving it sets the
+extrapolation flag.
 """
 
 from __future__ import annotations
