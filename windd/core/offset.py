@@ -92,7 +92,6 @@ class OffsetParams:
             raise ValueError(f"min_heading_spread must be in [0, 1], got "
                              f"{self.min_heading_spread!r}")
 
-
     def for_force(self, attitude_in_force: bool) -> OffsetParams:
         """These settings for a horizontal force that does or does not contain the attitude
         estimate (:func:`attitude_enters_force`): with it the level error joins the
