@@ -286,11 +286,11 @@ class VehicleConfig:
         """:attr:`force_bias_sd_n` of a map in ``frame`` with this vehicle's horizontal
         input: the level error joins x and y where the attitude enters the force
         (:func:`~windd.core.offset.attitude_enters_force`)."""
-        x, y, z = self.force_bias_sd_n
-        if not attitude_enters_force(frame, self.observer.horizontal_input):
-            return (x, y, z)
-        lv = self.level_sd_n
-        return (math.hypot(x, lv), math.hypot(y, lv), z)
+        off = self.estimator_params().offset
+        assert off is not None
+        x, y = off.for_force(attitude_enters_force(frame, self.observer.horizontal_input)
+                             ).prior_sd_n
+        return (x, y, self.force_bias_sd_n[2])
 
     @property
     def wander_sd_n(self) -> float:

@@ -2,6 +2,7 @@
 moves the heading frame's full force (the thrust vector turned by the estimate), not the
 body frame's accelerometer force."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -57,3 +58,8 @@ def test_a_vehicle_file_gives_the_level_error_only_where_it_enters() -> None:
     assert v.horizontal_bias_sd_n("body")[0] == pytest.approx(acc)
     assert v.level_sd_n == pytest.approx(
         v.mass_kg * 9.80665 * math.sin(math.radians(v.uncertainty.level_error_deg)))
+    full = dataclasses.replace(v, observer=dataclasses.replace(v.observer,
+                                                               horizontal_input="full"))
+    assert full.horizontal_bias_sd_n("heading")[0] == pytest.approx(math.hypot(acc,
+                                                                               v.level_sd_n))
+    assert full.horizontal_bias_sd_n("body")[0] == pytest.approx(acc)
