@@ -4,7 +4,7 @@ that ±1σ and ±2σ cover the held-out errors as a Gaussian's σ would."""
 import numpy as np
 import pytest
 
-from windd.core.uncertainty import SigmaTable, gaussian_scale, scaled
+from windd.core.uncertainty import SigmaTable, coverage_ratios, gaussian_scale, scaled
 
 
 def _shares(r: np.ndarray, k: float) -> tuple[float, float]:
@@ -32,3 +32,15 @@ def test_no_errors_no_scaling_and_a_table_scales_every_bin() -> None:
     assert gaussian_scale(np.array([np.nan])) == 1.0
     t = scaled(SigmaTable((0.0, 5.0), (0.2, 0.4)), 0.5)
     assert t.sigmas == (0.1, 0.2) and t.speeds == (0.0, 5.0)
+
+
+def test_a_term_kappa_does_not_scale_is_left_as_it_is() -> None:
+    """σ² = κ²t² + l (the lag term l): κ is found for the table's part alone."""
+    rng = np.random.default_rng(2)
+    lag = rng.uniform(0.0, 0.4, 200_000) ** 2
+    e = rng.normal(size=200_000) * np.sqrt(0.2**2 + lag)
+    k = gaussian_scale(*coverage_ratios(e, np.full(len(e), 0.1), lag))
+    assert k == pytest.approx(2.0, abs=0.03)
+    sd = np.sqrt((k * 0.1) ** 2 + lag)
+    assert float((np.abs(e) <= sd).mean()) == pytest.approx(0.6827, abs=0.01)
+    assert float((np.abs(e) <= 2 * sd).mean()) == pytest.approx(0.9545, abs=0.01)

@@ -194,7 +194,8 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
                             sigma_h_hybrid=tables.get("hybrid", model.sigma_h_hybrid),
                             sigma_v=tables["vertical"],
                             meta={**model.meta, "sigma_source": "held-out estimates",
-                                  "sigma_v_by": "airspeed", "held_out": summary})
+                                  "sigma_v_by": "airspeed", "sigma_lag": True,
+                                  "held_out": summary})
     if wind_fit is not None:
         msg = turbulence_warning(float(model.meta["cv_rms_h_vector"]),
                                  np.hypot(points.ar_c[:, 0], points.ar_c[:, 1]))

@@ -16,7 +16,10 @@ it cover those errors most like a Gaussian σ does at ±1σ and ±2σ
 (:func:`~windd.core.uncertainty.gaussian_scale`: heavy-tailed errors are over-covered by
 their RMS at ±1σ; κ is in the summary). The
 flight-to-flight force offset, which no calibration sees in its own flights, is added by
-the estimator at run time (``sigma_bias = "live"``).
+the estimator at run time (``sigma_bias = "live"``), and so is the estimate's lag in
+changing air (:mod:`windd.core.lag_sigma`, ``sigma_lag``): the fold estimators carry that
+term, each bin's mean lag variance is taken off the table's, and κ scales the table alone
+(:func:`~windd.core.uncertainty.coverage_ratios`).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from windd.calib.dataset import LogData, Points
 from windd.core.estimator import EstimatorParams, WindEstimator
 from windd.core.model_fit import cv_tests
 from windd.core.tps import TpsMap
-from windd.core.uncertainty import gaussian_scale, scaled, sigma_table
+from windd.core.uncertainty import coverage_ratios, gaussian_scale, scaled, sigma_table
 from windd.core.vertical import fit_vertical
 from windd.core.wind_model import FORMS, WindModel
 
@@ -122,11 +125,14 @@ def held_out_sigma(model: WindModel, logs: Sequence[LogData], points: Points,
     sp_h: dict[str, list[np.ndarray]] = {f: [] for f in forms}
     e_h: dict[str, list[np.ndarray]] = {f: [] for f in forms}
     sp_v, e_v = [], []
+    lag_h: dict[str, list[np.ndarray]] = {f: [] for f in forms}
+    lag_v: list[np.ndarray] = []
     base = dataclasses.replace(params, offset=None, frame=model.frame)
     for test in tests:
         held = np.zeros(n, bool)
         held[test] = True
         fm = fold_model(model, np.flatnonzero(~held))
+        fm = dataclasses.replace(fm, meta={**fm.meta, "sigma_lag": True})
         for k, d in enumerate(logs):
             mine = points.log_index == k
             ticks = _held_out_ticks(d, _subset(points, mine), held[mine], block_s, params)
@@ -141,9 +147,11 @@ def held_out_sigma(model: WindModel, logs: Sequence[LogData], points: Points,
                 err = e.wind_n[ok] - d.truth_wind[ok]
                 sp_h[form].append(np.hypot(e.air_rel_n[ok, 0], e.air_rel_n[ok, 1]))
                 e_h[form].append(err[:, :2])
+                lag_h[form].append(e.lag_var[ok, 0])
                 if form == forms[0]:
                     sp_v.append(np.linalg.norm(e.air_rel_n[ok], axis=1))
                     e_v.append(err[:, 2])
+                    lag_v.append(e.lag_var[ok, 1])
     tables: dict[str, object] = {}
     summary: dict[str, float] = {}
     for form in forms:
@@ -151,16 +159,21 @@ def held_out_sigma(model: WindModel, logs: Sequence[LogData], points: Points,
             return {}, {"ticks": 0}
         sp = np.concatenate(sp_h[form])
         err = np.concatenate(e_h[form])
-        rms = sigma_table(np.r_[sp, sp], np.r_[err[:, 0], err[:, 1]], min_points=200)
-        kappa = gaussian_scale(np.hypot(err[:, 0], err[:, 1]) / (np.sqrt(2.0) * rms(sp)))
+        lag = np.concatenate(lag_h[form])
+        rms = sigma_table(np.r_[sp, sp], np.r_[err[:, 0], err[:, 1]], min_points=200,
+                          less=np.r_[lag, lag])
+        kappa = gaussian_scale(*coverage_ratios(np.hypot(err[:, 0], err[:, 1]) / np.sqrt(2.0),
+                                                rms(sp), lag))
         tables[form] = scaled(rms, kappa)
         summary[f"rms_h_{form}_m_s"] = float(np.sqrt(np.mean(err**2)))
         summary[f"kappa_h_{form}"] = kappa
-    spv, ev = np.concatenate(sp_v), np.concatenate(e_v)
-    rms_v = sigma_table(spv, ev, min_points=200)
-    kappa_v = gaussian_scale(np.abs(ev) / rms_v(spv))
+    spv, ev, lv = np.concatenate(sp_v), np.concatenate(e_v), np.concatenate(lag_v)
+    rms_v = sigma_table(spv, ev, min_points=200, less=lv)
+    kappa_v = gaussian_scale(*coverage_ratios(ev, rms_v(spv), lv))
     tables["vertical"] = scaled(rms_v, kappa_v)
     summary["rms_v_m_s"] = float(np.sqrt(np.mean(ev**2)))
+    summary["lag_rms_h_m_s"] = float(np.sqrt(np.mean(lag)))
+    summary["lag_rms_v_m_s"] = float(np.sqrt(np.mean(lv)))
     summary["kappa_v"] = kappa_v
     summary["ticks"] = float(len(ev))
     return tables, summary

@@ -26,26 +26,31 @@ class FilterSchedule:
     speeds_m_s: tuple[float, ...] = (0.0, 2.0, 5.0, 10.0)
     taus_s: tuple[float, ...] = (2.0, 1.2, 0.6, 0.3)
 
-    def alpha1(self, speed: float, dt_s: float) -> float:
-        """α for one tick of ``dt_s`` at airspeed ``speed``."""
+    def tau1(self, speed: float) -> float:
+        """τ (s) at airspeed ``speed`` (m/s)."""
         # Plain-float interpolation (np.interp costs ~3 µs a call); same as ``alpha``.
         xs, ys = self.speeds_m_s, self.taus_s
         if speed <= xs[0]:
-            tau = ys[0]
-        elif speed >= xs[-1]:
-            tau = ys[-1]
-        else:
-            i = 1
-            while xs[i] < speed:
-                i += 1
-            w = (speed - xs[i - 1]) / (xs[i] - xs[i - 1])
-            tau = ys[i - 1] + w * (ys[i] - ys[i - 1])
-        return -math.expm1(-dt_s / tau)
+            return ys[0]
+        if speed >= xs[-1]:
+            return ys[-1]
+        i = 1
+        while xs[i] < speed:
+            i += 1
+        w = (speed - xs[i - 1]) / (xs[i] - xs[i - 1])
+        return ys[i - 1] + w * (ys[i] - ys[i - 1])
+
+    def alpha1(self, speed: float, dt_s: float) -> float:
+        """α for one tick of ``dt_s`` at airspeed ``speed``."""
+        return -math.expm1(-dt_s / self.tau1(speed))
+
+    def tau(self, speed: np.ndarray) -> np.ndarray:
+        """τ (N,) s for airspeeds (N,)."""
+        return np.interp(np.asarray(speed, float), self.speeds_m_s, self.taus_s)
 
     def alpha(self, speed: np.ndarray, dt_s: float) -> np.ndarray:
         """α (N,) for airspeeds (N,)."""
-        tau = np.interp(np.asarray(speed, float), self.speeds_m_s, self.taus_s)
-        return -np.expm1(-dt_s / tau)
+        return -np.expm1(-dt_s / self.tau(speed))
 
 
 def scheduled_filter_batch(x: np.ndarray, alpha: np.ndarray) -> np.ndarray:

@@ -130,7 +130,9 @@ class Estimate:
 class EstimateBatch:
     """Columnar estimates: ``time_us`` (N,), ``wind_n``/``air_rel_n``/``force_c`` (N, 3),
     ``sigma_h``/``sigma_v`` (N,), ``flags`` (N,) EstimateFlag bits, ``valid`` (N,) bool,
-    ``load`` (N,)."""
+    ``load`` (N,), ``lag_var`` (N, 2): the lag variance in σ per horizontal axis and
+    vertically (m²/s², :mod:`windd.core.lag_sigma`; zero where the model's σ has no lag
+    term; NaN on unusable ticks)."""
 
     time_us: np.ndarray
     wind_n: np.ndarray
@@ -141,6 +143,7 @@ class EstimateBatch:
     flags: np.ndarray
     valid: np.ndarray
     load: np.ndarray | None = None
+    lag_var: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.time_us)

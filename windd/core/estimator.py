@@ -50,6 +50,7 @@ from windd.core.estimates import (
     ModelMismatchError,
 )
 from windd.core.estimator_batch import BatchEstimation, map_rows
+from windd.core.lag_sigma import LagSigma
 from windd.core.modes import (
     DEFAULT_FORM,
     DEFAULT_FRAME,
@@ -100,6 +101,8 @@ class WindEstimator(BatchEstimation):
         self._vobs = ChannelFilter(a, warm_start=True)      # heading frame: NED velocity
         self._lobs = ChannelFilter(a[2:], warm_start=True)  # heading frame: load factor
         self._chf = ChannelFilter(self._alpha_ch, warm_start=True)  # body frame: all
+        self._lag = LagSigma(params.schedule, params.mass_kg / min(params.gains_kg_s),
+                             params.dt_s)
         self.frame = params.frame or DEFAULT_FRAME
         self._off = OffsetTracker((params.offset or OffsetParams()).for_force(
             attitude_enters_force(self.frame, params.horizontal_input)), params.dt_s)
@@ -135,10 +138,11 @@ class WindEstimator(BatchEstimation):
         self._sigma_h = model.sigma_h_table(self._form) if model else None
         self._live_bias = bool(model is not None and model.meta.get("sigma_bias") == "live")
         self._sv_3d = bool(model is not None and model.meta.get("sigma_v_by") == "airspeed")
+        self._lag_on = bool(model is not None and model.meta.get("sigma_lag"))
 
     def reset(self) -> None:
         """Forget all state; the next usable sample starts afresh (a trim's offset stays)."""
-        for f in (self._obs, self._vobs, self._lobs, self._chf):
+        for f in (self._obs, self._vobs, self._lobs, self._chf, self._lag):
             f.reset()
         self._off.reset(reboot=True)
         self._y: tuple[float, float, float] | None = None
@@ -229,7 +233,7 @@ class WindEstimator(BatchEstimation):
         last = self._last_us
         if (self._pending_reset or last is None or s.time_us < last
                 or s.time_us - last > p.max_gap_s * 1e6):
-            for f in (self._obs, self._vobs, self._lobs, self._chf):
+            for f in (self._obs, self._vobs, self._lobs, self._chf, self._lag):
                 f.reset()
             self._off.reset(reboot=self._reboot)
             self._y = None
@@ -295,6 +299,7 @@ class WindEstimator(BatchEstimation):
                 a = w
             y = (y[0] + a * (x[0] - y[0]), y[1] + a * (x[1] - y[1]), y[2] + a * (x[2] - y[2]))
         self._y = y
+        lag_h, lag_v = self._lag.step(y, speed) if self._lag_on else (0.0, 0.0)
         if p.lag_matching:
             wind = y
             air = (y[0] - vf[0], y[1] - vf[1], y[2] - vf[2])
@@ -316,6 +321,9 @@ class WindEstimator(BatchEstimation):
                                     else abs(az))
         if self._live_bias:
             sig_v = math.hypot(sig_v, off.sigma_v())
+        if self._lag_on:
+            sig_h = math.sqrt(sig_h * sig_h + lag_h)
+            sig_v = math.sqrt(sig_v * sig_v + lag_v)
         if flags & _EXTRAP:
             sig_h *= EXTRAPOLATION_SIGMA_FACTOR
             sig_v *= EXTRAPOLATION_SIGMA_FACTOR

@@ -25,6 +25,7 @@ from windd.core.estimates import (
     EstimateBatch,
     EstimateFlag,
 )
+from windd.core.lag_sigma import lag_variance_batch
 from windd.core.observer import G0, first_order_batch, measured_force_batch
 from windd.core.telemetry import SampleBatch, SampleFlag
 
@@ -62,6 +63,7 @@ class BatchEstimation:
     _sigma_h: Any
     _live_bias: bool
     _sv_3d: bool
+    _lag_on: bool
 
     def _front_batch(self, b: SampleBatch) -> dict:
         """Per-tick front end of ``run_batch``: usable ticks ``idx``, their DCMs, raw
@@ -209,6 +211,12 @@ class BatchEstimation:
                 x = ar_n + v_f if p.lag_matching else ar_n
                 solved = np.ones(len(x), bool)
             y = _dynamic_filter(x, p.schedule.alpha(speed, p.dt_s), solved, bounds)
+            lag_h, lag_v = np.zeros(len(y)), np.zeros(len(y))
+            if self._lag_on:
+                tau_obs = p.mass_kg / min(p.gains_kg_s)
+                for s0, s1 in itertools.pairwise(bounds):
+                    lag_h[s0:s1], lag_v[s0:s1] = lag_variance_batch(
+                        y[s0:s1], speed[s0:s1], solved[s0:s1], p.schedule, tau_obs, p.dt_s)
             if p.lag_matching:
                 w, a_rel = y, y - v_f
             else:
@@ -228,12 +236,17 @@ class BatchEstimation:
             sv = model.sigma_v(np.hypot(speed[good], ar_c[good, 2]) if self._sv_3d
                                else np.abs(ar_c[good, 2]))
             sig_v[gi] = np.hypot(sv, bias_sdv[good]) if self._live_bias else sv
+            if self._lag_on:
+                sig_h[gi] = np.sqrt(sig_h[gi] ** 2 + lag_h[good])
+                sig_v[gi] = np.sqrt(sig_v[gi] ** 2 + lag_v[good])
+            out_lag = np.full((n, 2), np.nan)
+            out_lag[idx] = np.column_stack([lag_h, lag_v])
             grow = np.where(ext[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
             sig_h[gi] *= grow
             sig_v[gi] *= grow
         valid = (flags & _BAD) == 0
         return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
-                             out_load)
+                             out_load, None if model is None else out_lag)
 
     def _offsets_batch(self, fr: dict, ch: np.ndarray | None, force_c: np.ndarray,
                        load: np.ndarray, v_f: np.ndarray, yaw: np.ndarray,

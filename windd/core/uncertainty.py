@@ -55,8 +55,10 @@ class SigmaTable:
 
 
 def sigma_table(speed: np.ndarray, residual: np.ndarray, noise: np.ndarray | None = None,
-                bin_width: float = 1.0, min_points: int = 5, floor: float = 0.02) -> SigmaTable:
-    """Bin ``residual`` (and ``noise`` SDs) by ``speed`` (m/s) into RMS σ per bin.
+                bin_width: float = 1.0, min_points: int = 5, floor: float = 0.02,
+                less: np.ndarray | None = None) -> SigmaTable:
+    """Bin ``residual`` (and ``noise`` SDs) by ``speed`` (m/s) into RMS σ per bin; ``less``
+    (variances, m²/s²) is what another term of σ already holds, taken off each bin's mean.
 
     Bins with fewer than ``min_points`` are merged into their neighbour; σ never falls
     below ``floor`` (m/s) — no calibration is perfect.
@@ -65,6 +67,8 @@ def sigma_table(speed: np.ndarray, residual: np.ndarray, noise: np.ndarray | Non
     var = np.asarray(residual, float) ** 2
     if noise is not None:
         var = var + np.asarray(noise, float) ** 2
+    if less is not None:
+        var = var - np.asarray(less, float)
     edges = np.arange(0.0, max(float(speed.max()), 0.0) + bin_width, bin_width)
     which = np.clip(np.digitize(speed, edges) - 1, 0, max(len(edges) - 1, 0))
     centres, sigmas = [], []
@@ -75,17 +79,17 @@ def sigma_table(speed: np.ndarray, residual: np.ndarray, noise: np.ndarray | Non
         pend_v.extend(var[sel].tolist())
         if len(pend_s) >= min_points:
             centres.append(float(np.mean(pend_s)))
-            sigmas.append(max(math.sqrt(float(np.mean(pend_v))), floor))
+            sigmas.append(max(math.sqrt(max(float(np.mean(pend_v)), 0.0)), floor))
             pend_s, pend_v = [], []
     if pend_s:
         if centres:
             n_last = min_points
-            sigmas[-1] = max(math.sqrt((sigmas[-1] ** 2 * n_last + sum(pend_v))
-                                       / (n_last + len(pend_v))), floor)
+            sigmas[-1] = max(math.sqrt(max((sigmas[-1] ** 2 * n_last + sum(pend_v))
+                                           / (n_last + len(pend_v)), 0.0)), floor)
             centres[-1] = float(np.mean([centres[-1], *pend_s]))
         else:
             centres.append(float(np.mean(pend_s)))
-            sigmas.append(max(math.sqrt(float(np.mean(pend_v))), floor))
+            sigmas.append(max(math.sqrt(max(float(np.mean(pend_v)), 0.0)), floor))
     return SigmaTable(tuple(centres), tuple(sigmas))
 
 
@@ -93,24 +97,45 @@ GAUSSIAN_SHARES = (0.6827, 0.9545)
 """The shares of a Gaussian error within ±1σ and ±2σ."""
 
 
-def gaussian_scale(ratio: np.ndarray, grid: np.ndarray | None = None) -> float:
+def gaussian_scale(ratio: np.ndarray, ratio2: np.ndarray | None = None,
+                   grid: np.ndarray | None = None) -> float:
     """κ such that σ·κ covers held-out errors most like a Gaussian σ does: ``ratio`` (M,)
     each error over its table σ (|e_h| / √2σ_h horizontally, |e_z| / σ_v vertically);
-    κ minimises (P(r ≤ κ) − 0.6827)² + (P(r ≤ 2κ) − 0.9545)².
+    κ minimises (P(r ≤ κ) − 0.6827)² + (P(r₂ ≤ κ) − 0.9545)², where r₂ = r/2 (``ratio2``
+    None) is the ratio at which an error is within ±2σ.
+
+    When σ has a part κ does not scale (σ² = κ²t² + l: the lag term), an error e is within
+    ±1σ when √(e² − l)/t ≤ κ and within ±2σ when √(e²/4 − l)/t ≤ κ: those are ``ratio``
+    and ``ratio2`` (:func:`coverage_ratios`).
 
     The RMS is the right σ of a Gaussian error; errors with heavier tails (a wind estimate
     in manoeuvres, mostly small, sometimes lagging a gust) are covered by their RMS 75–80 %
     at ±1σ and ~96 % at ±2σ, and WIND_COV's reader takes σ as a Gaussian's. The shares are
     step functions of κ: a grid (0.5–2, step 0.005) finds the minimum exactly enough, where
     a gradient optimiser (scipy.optimize) would stall on the steps. 1.0 without errors."""
-    r = np.sort(np.asarray(ratio, float)[np.isfinite(ratio)])
+    ratio = np.asarray(ratio, float)
+    ratio2 = ratio / 2 if ratio2 is None else np.asarray(ratio2, float)
+    ok = np.isfinite(ratio) & np.isfinite(ratio2)
+    r, r2 = np.sort(ratio[ok]), np.sort(ratio2[ok])
     if not len(r):
         return 1.0
     k = np.arange(0.5, 2.0 + 1e-9, 0.005) if grid is None else np.asarray(grid, float)
     p1 = np.searchsorted(r, k, side="right") / len(r)
-    p2 = np.searchsorted(r, 2 * k, side="right") / len(r)
+    p2 = np.searchsorted(r2, k, side="right") / len(r)
     cost = (p1 - GAUSSIAN_SHARES[0]) ** 2 + (p2 - GAUSSIAN_SHARES[1]) ** 2
     return float(k[int(np.argmin(cost))])
+
+
+def coverage_ratios(err: np.ndarray, table_sd: np.ndarray, extra_var: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The ratios (M,) of :func:`gaussian_scale` for errors ``err`` (M,) m/s, their table's
+    σ ``table_sd`` (M,) and the variance ``extra_var`` (M,) m²/s² that σ holds besides:
+    √(e² − l)/t and √(e²/4 − l)/t (0 where l alone covers the error)."""
+    e2 = np.asarray(err, float) ** 2
+    extra_var = np.asarray(extra_var, float)
+    t = np.asarray(table_sd, float)
+    return (np.sqrt(np.maximum(e2 - extra_var, 0.0)) / t,
+            np.sqrt(np.maximum(e2 / 4 - extra_var, 0.0)) / t)
 
 
 def scaled(table: SigmaTable, factor: float) -> SigmaTable:
