@@ -27,6 +27,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -75,11 +76,16 @@ def flight_dir(work: Path, airframe: str, seed: int, speed: str, controller: str
 
 
 def fly(job: tuple[str, int, str, str, str]) -> str:
-    """One offline flight (skipped when its logs exist)."""
+    """One offline flight (skipped when its logs exist; written beside its place and renamed,
+    so an interrupted flight is never taken for a finished one)."""
     airframe, seed, speed, controller, out = job
     d = Path(out)
     if not (d / "flight.csv").exists():
-        run_offline(scenario(speed), d, seed=seed, airframe=airframe, controller=controller)
+        tmp = d.with_name(d.name + ".partial")
+        shutil.rmtree(tmp, ignore_errors=True)
+        run_offline(scenario(speed), tmp, seed=seed, airframe=airframe, controller=controller)
+        shutil.rmtree(d, ignore_errors=True)
+        tmp.rename(d)
     return out
 
 

@@ -9,6 +9,7 @@ tuples, and ``doc`` (the words used in "expected ..."). Unknown keys are refused
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -28,6 +29,12 @@ class ConfigError(ValueError):
                  source: str = ""):
         self.key, self.expected, self.got, self.source = key, expected, got, source
         super().__init__(self._text())
+
+    def __reduce__(self):  # type: ignore[override]
+        # rebuilt from __init__'s arguments (Exception would pickle the text alone)
+        if self.got is dataclasses.MISSING:  # a sentinel that does not survive pickling
+            return (functools.partial(type(self), source=self.source), (self.key, self.expected))
+        return (type(self), (self.key, self.expected, self.got, self.source))
 
     def _text(self) -> str:
         where = f"{self.source}: " if self.source else ""

@@ -81,3 +81,18 @@ def test_empty_tlog_is_a_clear_error(tmp_path):
     with pytest.raises(LogReadError) as e:
         read_log_detailed(path)
     assert "missing" in str(e.value) and str(path) in str(e.value)
+
+
+def test_log_errors_cross_a_process_boundary_whole() -> None:
+    """A worker process's error reaches the parent as itself (a pickled exception is rebuilt
+    from its arguments; the composed message alone made unpickling fail and hid it)."""
+    import pickle
+
+    from windd.logs.errors import LogReadError, MissingStreamsError
+
+    err = pickle.loads(pickle.dumps(MissingStreamsError("a.tlog", ["thrust"], "none seen")))
+    assert isinstance(err, MissingStreamsError)
+    assert err.missing == ["thrust"] and err.path == "a.tlog"
+    assert str(err) == "a.tlog: missing thrust stream(s): none seen"
+    err = pickle.loads(pickle.dumps(LogReadError("b.tlog", "truncated", position="byte 9")))
+    assert str(err) == "b.tlog: byte 9: truncated" and err.position == "byte 9"

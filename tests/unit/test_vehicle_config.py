@@ -111,3 +111,16 @@ def test_cli_exits_78_with_the_message(tmp_path: Path, capsys: pytest.CaptureFix
     err = capsys.readouterr().err
     assert "mass_kg: expected a number > 0 and <= 1000, got -3" in err
     assert main(["check-config", "--vehicle", str(VEHICLES[0])]) == 0
+
+
+def test_config_errors_cross_a_process_boundary_whole() -> None:
+    """A calibration in a worker process that meets a bad vehicle file reports the key."""
+    import pickle
+
+    from windd.schema import ConfigError
+
+    err = pickle.loads(pickle.dumps(ConfigError("filter.rate_hz", "a number > 0", -1, "v.yaml")))
+    assert (err.key, err.got, str(err)) == (
+        "filter.rate_hz", -1, "v.yaml: filter.rate_hz: expected a number > 0, got -1")
+    err = pickle.loads(pickle.dumps(ConfigError("mass_kg", "required", source="v.yaml")))
+    assert str(err) == "v.yaml: mass_kg: required"

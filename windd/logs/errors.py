@@ -55,6 +55,20 @@ class LogReadError(Exception):
         more = len(self.issues) - 1
         tail = f" (and {more} more issue{'s' if more > 1 else ''})" if more > 0 else ""
         super().__init__(where + message + tail)
+        self._args = (path, message)
+        self._kw = {"position": position, "issues": self.issues, "partial": partial}
+
+    def __reduce__(self):  # type: ignore[override]
+        # Exception pickles its args (the composed text), not __init__'s arguments: an error
+        # raised in a worker process would fail to unpickle and hide itself.
+        return (_rebuild, (type(self), self._args, self._kw, self.__dict__))
+
+
+def _rebuild(cls: type, args: tuple, kw: dict, state: dict) -> LogReadError:
+    err = LogReadError.__new__(cls)
+    LogReadError.__init__(err, *args, **kw)
+    err.__dict__.update(state)
+    return err
 
 
 class MissingStreamsError(LogReadError):
