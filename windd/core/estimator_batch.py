@@ -64,6 +64,7 @@ class BatchEstimation:
     _live_bias: bool
     _sv_3d: bool
     _lag_on: bool
+    _lag: Any
 
     def _front_batch(self, b: SampleBatch) -> dict:
         """Per-tick front end of ``run_batch``: usable ticks ``idx``, their DCMs, raw
@@ -213,10 +214,11 @@ class BatchEstimation:
             y = _dynamic_filter(x, p.schedule.alpha(speed, p.dt_s), solved, bounds)
             lag_h, lag_v = np.zeros(len(y)), np.zeros(len(y))
             if self._lag_on:
-                tau_obs = p.mass_kg / min(p.gains_kg_s)
+                lag = self._lag
                 for s0, s1 in itertools.pairwise(bounds):
                     lag_h[s0:s1], lag_v[s0:s1] = lag_variance_batch(
-                        y[s0:s1], speed[s0:s1], solved[s0:s1], p.schedule, tau_obs, p.dt_s)
+                        y[s0:s1], speed[s0:s1], solved[s0:s1], lag.schedule,
+                        lag.observer_tau_s, lag.dt_s)
             if p.lag_matching:
                 w, a_rel = y, y - v_f
             else:
