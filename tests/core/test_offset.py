@@ -98,3 +98,58 @@ def test_learning_batch_equals_streaming_through_gaps_and_reboots(model) -> None
         assert np.nanmax(np.abs(a - batch.wind_n[k]), initial=0.0) < 1e-9, k
         if math.isfinite(s.sigma_h):
             assert abs(s.sigma_h - batch.sigma_h[k]) < 1e-9, k
+
+
+def _readings(yaw: np.ndarray, wind: tuple[float, float], b_n: tuple[float, float],
+              seed: int = 0) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The filter's measurements y = rows(ψ) w + J b + noise along the headings ``yaw``."""
+    rng = np.random.default_rng(seed)
+    jac = np.array([[4.0, 0.3], [-0.2, 3.5]])
+    out = []
+    for psi in yaw:
+        c, s = math.cos(psi), math.sin(psi)
+        rows = np.array([[c, s], [-s, c]])
+        y = rows @ np.array(wind) + jac @ np.array(b_n) + rng.normal(0, 0.05, 2)
+        out.append((rows, y, jac))
+    return out
+
+
+def test_the_readings_before_the_gate_opens_are_read_again_with_the_offset_free() -> None:
+    from windd.core.offset import OffsetFilter
+
+    params = dataclasses.replace(LEARN, update_every_s=0.5)
+    yaw = np.radians(12.0) * 0.5 * np.arange(80)                  # 12 °/s for 40 s
+    readings = _readings(yaw, (2.0, 1.0), (0.1, -0.08))
+    gated = OffsetFilter(params)
+    free = OffsetFilter(dataclasses.replace(params, min_heading_spread=0.0))
+    opened = None
+    for k, (psi, (rows, y, jac)) in enumerate(zip(yaw, readings, strict=True)):
+        for f in (gated, free):
+            f.heading(float(psi), 0.5)
+            f.update(rows, y, jac, 0.1, 0.5)
+        if opened is None and gated.learning:
+            opened = k
+        if opened is None:
+            assert gated.b == (0.0, 0.0) and gated.n_learnt == 0
+    # the gate opens well into the turn; from then on the gated filter is the free one:
+    # every reading of the turn's start counts
+    assert opened is not None and opened > 10
+    np.testing.assert_allclose(gated.x, free.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(gated.p, free.p, rtol=0, atol=1e-12)
+    assert gated.n_learnt == len(yaw)
+    assert np.abs(np.array(gated.b) - (0.1, -0.08)).max() < 0.03, gated.b
+
+
+def test_a_long_held_heading_keeps_only_one_window_of_readings() -> None:
+    from windd.core.offset import OffsetFilter
+
+    params = dataclasses.replace(LEARN, update_every_s=0.5, heading_window_s=20.0)
+    yaw = np.r_[np.full(400, 0.3), 0.3 + np.radians(20.0) * 0.5 * np.arange(1, 60)]
+    f = OffsetFilter(params)
+    for psi, (rows, y, jac) in zip(yaw, _readings(yaw, (3.0, -1.0), (-0.1, 0.05), 1),
+                                   strict=True):
+        f.heading(float(psi), 0.5)
+        f.update(rows, y, jac, 0.1, 0.5)
+        assert len(f._held) <= 40                                # 20 s of readings
+    assert f.learning and f.n_learnt < 400
+    assert np.abs(np.array(f.b) - (-0.1, 0.05)).max() < 0.03, f.b

@@ -26,8 +26,12 @@ the body frame's force is the accelerometer's m a_x, m a_y, which no attitude er
 The offset is updated only while the heading has turned enough to separate it from the
 wind: the heading spread 1 − |E[e^{iψ}]| over an exponential window of ``heading_window_s``
 (0: one heading; 1: all around) must reach ``min_heading_spread``; until then the gain on b
-is zero (its covariance stays honest). b is bounded to ±``bound_n`` per axis. A still-air
-trim or an outdoor yaw-rotation trim (:func:`solve_rotation`) sets b directly.
+is zero (its covariance stays honest). The readings taken meanwhile are kept (at most one
+heading window's worth), and when the spread reaches the threshold the filter goes back to
+its state before them and reads them again with the offset free: the start of a turn
+teaches the offset as much as its end (a 360° yaw opens the gate only after about 240°).
+b is bounded to ±``bound_n`` per axis. A still-air trim or an outdoor yaw-rotation trim
+(:func:`solve_rotation`) sets b directly.
 
 Pure numerics: the state advances only through :meth:`OffsetFilter.update`, called by the
 estimator at fixed ticks, so the batch and streaming paths agree.
@@ -130,7 +134,8 @@ class OffsetState:
 class OffsetFilter:
     """The joint wind / offset Kalman filter (module doc). ``dt_s``: the tick."""
 
-    __slots__ = ("_c", "_s", "_w", "learning", "n_learnt", "p", "params", "x")
+    __slots__ = ("_c", "_held", "_s", "_snap", "_w", "learning", "n_learnt", "p", "params",
+                 "x")
 
     def __init__(self, params: OffsetParams):
         self.params = params
@@ -147,6 +152,11 @@ class OffsetFilter:
         self._c = self._s = self._w = 0.0
         self.learning = False
         self.n_learnt = 0
+        self._forget_held()
+
+    def _forget_held(self) -> None:
+        self._held: list[tuple[np.ndarray, np.ndarray, np.ndarray, float, float]] = []
+        self._snap: tuple[np.ndarray, np.ndarray] | None = None
 
     def heading(self, yaw: float, dt_s: float) -> None:
         """Advance the heading-spread window by one tick at ``yaw`` (rad)."""
@@ -186,6 +196,7 @@ class OffsetFilter:
         self.p[:] = 0.0
         self.p[2:, 2:] = other.p[2:, 2:]
         self.n_learnt = other.n_learnt
+        self._forget_held()
 
     def state(self) -> OffsetState:
         c = self.cov_b
@@ -198,9 +209,39 @@ class OffsetFilter:
         """One measurement y (2,) = rows · w + J b + noise (m/s; the map frame's airflow at
         the corrected force plus J b̂, minus the part the state does not hold): ``rows``
         (2, 2) the horizontal NED → map-frame rows, ``jac`` (2, 2) the map's Jacobian,
-        ``meas_sd_m_s`` its residual σ per axis, ``elapsed_s`` since the last update."""
+        ``meas_sd_m_s`` its residual σ per axis, ``elapsed_s`` since the last update.
+        Below the heading spread the reading is held; the first reading at it reads the
+        held ones again with the offset free (module doc)."""
+        reading = (np.array(rows, float), np.array(y, float), np.array(jac, float),
+                   float(meas_sd_m_s), float(elapsed_s))
+        self.learning = self.spread >= self.params.min_heading_spread
+        if self.learning:
+            if self._snap is not None:
+                self.x, self.p = self._snap[0].copy(), self._snap[1].copy()
+                for held in self._held:
+                    self.x, self.p = self._step(self.x, self.p, held, True)
+                    self.n_learnt += 1
+                self._forget_held()
+            self.x, self.p = self._step(self.x, self.p, reading, True)
+            self.n_learnt += 1
+            return
+        if self._snap is None:
+            self._snap = (self.x.copy(), self.p.copy())
+        self._held.append(reading)
+        if len(self._held) > max(1, round(self.params.heading_window_s
+                                          / self.params.update_every_s)):
+            x0, p0 = self._step(*self._snap, self._held.pop(0), False)
+            self._snap = (x0, p0)
+        self.x, self.p = self._step(self.x, self.p, reading, False)
+
+    def _step(self, x: np.ndarray, pm: np.ndarray,
+              reading: tuple[np.ndarray, np.ndarray, np.ndarray, float, float], learn: bool
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """The Kalman step of one held or new reading from state ``x`` (6,) and covariance
+        ``pm`` (6, 6); ``learn`` False keeps the offset's gain at zero."""
+        rows, y, jac, meas_sd_m_s, elapsed_s = reading
         p = self.params
-        x, pm = self.x.copy(), self.p.copy()
+        x, pm = x.copy(), pm.copy()
         b = x[2:4] + x[4:6]
         if not np.isfinite(x[0]):                         # first: the wind from this reading
             x[:2] = np.linalg.solve(rows, y - jac @ b)
@@ -220,17 +261,14 @@ class OffsetFilter:
         r = np.eye(2) * (meas_sd_m_s ** 2 + p.meas_floor_m_s ** 2)
         s = h @ pm @ h.T + r
         k = pm @ h.T @ np.linalg.inv(s)                   # (6, 2)
-        self.learning = self.spread >= p.min_heading_spread
-        if not self.learning:
+        if not learn:
             k[2:] = 0.0                                   # the offset is not observable now
         x = x + k @ (y - h @ x)
         ikh = np.eye(6) - k @ h
-        self.p = ikh @ pm @ ikh.T + k @ r @ k.T           # Joseph form: any gain stays valid
-        if self.learning:
-            self.n_learnt += 1
+        pm = ikh @ pm @ ikh.T + k @ r @ k.T               # Joseph form: any gain stays valid
         np.clip(x[2:4], -p.bound_n, p.bound_n, out=x[2:4])
         np.clip(x[4:6], -p.bound_n, p.bound_n, out=x[4:6])
-        self.x = x
+        return x, pm
 
 
 def bias_sigma(jac: np.ndarray, cov_b: np.ndarray) -> float:
