@@ -12,9 +12,25 @@ _LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warning": logging.WARN
            "error": logging.ERROR}
 
 
+class _Stderr:
+    """Whatever ``sys.stderr`` is when a line is written, not when logging was set up: a
+    host that swaps it (a test runner's capture, a supervisor) never leaves the daemon
+    writing to a closed file."""
+
+    def write(self, text: str) -> int:
+        return sys.stderr.write(text)
+
+    def flush(self) -> None:
+        sys.stderr.flush()
+
+    def isatty(self) -> bool:
+        return bool(getattr(sys.stderr, "isatty", lambda: False)())
+
+
 def setup_logging(level: str = "info", fmt: str = "auto", stream: Any = None) -> None:
-    """Configure structlog globally; ``fmt`` is ``auto``, ``json`` or ``console``."""
-    stream = stream or sys.stderr
+    """Configure structlog globally; ``fmt`` is ``auto``, ``json`` or ``console``;
+    ``stream`` a file (default: the process's stderr at each write)."""
+    stream = stream or _Stderr()
     if fmt == "auto":
         fmt = "console" if getattr(stream, "isatty", lambda: False)() else "json"
     renderer: Any = (structlog.dev.ConsoleRenderer(colors=False) if fmt == "console"
