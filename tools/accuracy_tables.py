@@ -7,6 +7,7 @@ non-finite figure prints "—". Pure formatting: the numbers come in as dicts.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -150,13 +151,15 @@ def render_vertical(vert: dict, rows: list[str], scenarios: list[str]) -> str:
 
 def render_offset(ratio: dict, worst: dict | None, gain: dict, gain_vec: dict, low: dict,
                   rows: tuple[str, str], allowed: float, wanted_gain: float,
-                  low_wind_m_s: float) -> str:
+                  low_wind_m_s: float, noise_floor: Sequence[str] = ()) -> str:
     """The offset rows against their references: learning / still-air trimmed per figure
     (``ratio``: {figure: r}), and the gain at low wind (``gain``, ``gain_vec``: {scenario:
     g}; ``low``: {row: {scenario: {"speed_rmse": m/s, "vector_rmse": …, "n": ticks,
-    "seeds": …}}}, pooled over the seeds)."""
+    "seeds": …}}}, pooled over the seeds); ``noise_floor``: the figures above ``allowed`` by
+    less than one standard error of the per-seed excess ("noise")."""
     learning, untrimmed = rows
-    body = [[fig, f"{r:.2f}", "yes" if r <= allowed else "NO"] for fig, r in ratio.items()]
+    body = [[fig, f"{r:.2f}", "yes" if r <= allowed else "noise" if fig in noise_floor
+             else "NO"] for fig, r in ratio.items()]
     head = (f"Offset learning ({learning}) / still-air trim, per figure (allowed ≤ "
             f"{allowed:.2f})")
     if worst:

@@ -33,7 +33,9 @@ The force offset:
 
 Every row of a flight is scored on the same ticks: from :data:`TRIM_SETTLE_S` after the
 last mark's end (:func:`score_from_s`). JSON: ``offset_learning_ratio`` {airframe:
-{figure: learning / still-air trimmed}} with ``offset_learning_worst`` (criterion ≤ 1.15),
+{figure: learning / still-air trimmed}} with ``offset_learning_worst`` (criterion ≤ 1.15)
+and ``offset_learning_noise_floor`` {airframe: [the figures above 1.15 by less than one
+standard error of their paired per-seed excess, as the pattern ratios' noise floor]},
 ``offset_learning_gain`` {airframe: {scenario: 1 − learning / untrimmed}} of the speed
 RMSE at true wind ≤ 3 m/s in the outdoor hover and circle (``offset_learning_gain_vector``
 the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py — and
@@ -852,9 +854,14 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
                                             _leaves, _undefined)
     out: dict = {k: {sc: _mean_of(_get(cov, SIGMA_ROW, sc, k)) for sc in scenarios}
                  for k in COVERAGE_KEYS}
+    noise = [k for k, r in ratios.items() if r > offset_figures.ALLOWED_RATIO
+             and _excess_within_se(run.per_seed, OFFSET_LEARNING_ROW, COMPARED_ROW + TRIM,
+                                   k.split("/")[0], k.split("/")[1:],
+                                   offset_figures.ALLOWED_RATIO)]
     out.update(sigma_cover_by_row=cov, vertical_by_row=aggregate(run.vertical),
                offset_learning_ratio=ratios,
                offset_learning_worst=offset_figures.worst(ratios),
+               offset_learning_noise_floor=noise,
                offset_learning_gain=offset_figures.learning_gains(
                    low, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
                offset_learning_gain_vector=offset_figures.learning_gains(
@@ -883,7 +890,7 @@ def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], ex
                  extra["offset_learning_gain"], extra["offset_learning_gain_vector"],
                  extra["low_wind"], (OFFSET_LEARNING_ROW, COMPARED_ROW),
                  offset_figures.ALLOWED_RATIO, offset_figures.WANTED_GAIN,
-                 offset_figures.LOW_WIND_M_S),
+                 offset_figures.LOW_WIND_M_S, extra["offset_learning_noise_floor"]),
              accuracy_tables.render_trims(run.trims)]
     return "\n\n".join(parts)
 
@@ -1058,7 +1065,7 @@ def main(argv: list[str] | None = None) -> int:
     first = airframes[0]
     per_af = {k: {af: extras[af][k] for af in airframes} for k in (
         *COVERAGE_KEYS, "offset_learning_ratio", "offset_learning_worst",
-        "offset_learning_gain", "offset_learning_gain_vector")}
+        "offset_learning_noise_floor", "offset_learning_gain", "offset_learning_gain_vector")}
     elapsed = time.perf_counter() - started
     print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({

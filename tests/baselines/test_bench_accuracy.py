@@ -189,9 +189,34 @@ def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> Non
         gain = js[key][airframe]
         assert set(gain) == {"outdoor-hover", "outdoor-circle"}, key
         assert all(g is None or g <= 1.0 for g in gain.values()), (key, gain)
+    noise = js["offset_learning_noise_floor"][airframe]
+    assert all(ratio[k] > 1.15 for k in noise)
     res = js["results_by_airframe"][airframe]
     learning, untrimmed = res["windd hybrid TPS, offset learning"], res["windd hybrid TPS"]
     assert learning["indoor-figure8"] != untrimmed["indoor-figure8"]
+
+
+def test_offset_learning_beyond_the_allowed_ratio_is_noise_only_within_one_standard_error(
+) -> None:
+    """A learning / trim ratio above 1.15 is marked noise only when its paired per-seed
+    excess is smaller than its standard error, as the pattern ratios' noise floor."""
+    import bench_accuracy as ba
+
+    trimmed = ba.COMPARED_ROW + ba.TRIM
+
+    def run(trim: list[float], learn: list[float]) -> dict:
+        per = [{ba.OFFSET_LEARNING_ROW: {"indoor-figure8": {"speed_rmse": a}},
+                trimmed: {"indoor-figure8": {"speed_rmse": b}}}
+               for b, a in zip(trim, learn, strict=True)]
+        r = ba.AirframeRun("m300", per, [{} for _ in per], [{} for _ in per],
+                           [{} for _ in per], {}, [])
+        return ba.offset_and_sigma(r, ["indoor-figure8"])
+
+    noisy = run([0.50, 0.10, 0.93], [0.26, 0.22, 1.47])       # ratio 1.27, spread ±0.4
+    assert noisy["offset_learning_ratio"]["indoor-figure8/speed_rmse"] > 1.2
+    assert noisy["offset_learning_noise_floor"] == ["indoor-figure8/speed_rmse"]
+    steady = run([0.10, 0.11, 0.12], [0.13, 0.14, 0.16])      # 1.3× on every seed
+    assert steady["offset_learning_noise_floor"] == []
 
 
 @pytest.mark.slow
