@@ -52,6 +52,9 @@ def test_calibrate_writes_the_model_the_daemon_loads(logs, tmp_path, capsys) -> 
     # It has the noise pass's tables, and the points of 5 speeds × 8 headings + vertical.
     assert model.meta["sigma_source"] == "held-out estimates"
     assert model.meta["held_out"]["ticks"] > 1000
+    held = model.meta["held_out"]
+    forms = [k[len("kappa_h_"):] for k in held if k.startswith("kappa_h_")]
+    assert forms and all(held[f"lag_rms_h_{f}_m_s"] >= 0 for f in forms)  # each form's own
     assert len(model.table.f_c) >= 5 * 8
     assert model.meta["calibration_logs"][1]["truth"] == "still"
     # Same estimates as the model that came out of the fit (loaded model used by the daemon).

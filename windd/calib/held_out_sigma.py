@@ -167,12 +167,12 @@ def held_out_sigma(model: WindModel, logs: Sequence[LogData], points: Points,
         tables[form] = scaled(rms, kappa)
         summary[f"rms_h_{form}_m_s"] = float(np.sqrt(np.mean(err**2)))
         summary[f"kappa_h_{form}"] = kappa
+        summary[f"lag_rms_h_{form}_m_s"] = float(np.sqrt(np.mean(lag)))
     spv, ev, lv = np.concatenate(sp_v), np.concatenate(e_v), np.concatenate(lag_v)
     rms_v = sigma_table(spv, ev, min_points=200, less=lv)
     kappa_v = gaussian_scale(*coverage_ratios(ev, rms_v(spv), lv))
     tables["vertical"] = scaled(rms_v, kappa_v)
     summary["rms_v_m_s"] = float(np.sqrt(np.mean(ev**2)))
-    summary["lag_rms_h_m_s"] = float(np.sqrt(np.mean(lag)))
     summary["lag_rms_v_m_s"] = float(np.sqrt(np.mean(lv)))
     summary["kappa_v"] = kappa_v
     summary["ticks"] = float(len(ev))
