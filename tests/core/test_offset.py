@@ -131,8 +131,8 @@ def test_the_readings_before_the_gate_opens_are_read_again_with_the_offset_free(
             opened = k
         if opened is None:
             assert gated.b == (0.0, 0.0) and gated.n_learnt == 0
-    # the gate opens well into the turn; from then on the gated filter is the free one:
-    # every reading of the turn's start counts
+    # the gate opens well into the turn; once its copy has caught up the gated filter is
+    # the free one: every reading of the turn's start counts
     assert opened is not None and opened > 10
     np.testing.assert_allclose(gated.x, free.x, rtol=0, atol=1e-12)
     np.testing.assert_allclose(gated.p, free.p, rtol=0, atol=1e-12)
@@ -140,16 +140,31 @@ def test_the_readings_before_the_gate_opens_are_read_again_with_the_offset_free(
     assert np.abs(np.array(gated.b) - (0.1, -0.08)).max() < 0.03, gated.b
 
 
-def test_a_long_held_heading_keeps_only_one_window_of_readings() -> None:
-    from windd.core.offset import OffsetFilter
+def test_a_long_held_heading_keeps_one_window_and_rereads_it_a_few_readings_per_update(
+        monkeypatch) -> None:
+    from windd.core import offset
+    from windd.core.offset import REREAD_PER_UPDATE, OffsetFilter
 
+    steps = []
+    step = OffsetFilter._step
+
+    def counted(self, *a):
+        steps[-1] += 1
+        return step(self, *a)
+
+    monkeypatch.setattr(offset.OffsetFilter, "_step", counted)
     params = dataclasses.replace(LEARN, update_every_s=0.5, heading_window_s=20.0)
     yaw = np.r_[np.full(400, 0.3), 0.3 + np.radians(20.0) * 0.5 * np.arange(1, 60)]
     f = OffsetFilter(params)
+    window = 40                                                   # 20 s of readings
     for psi, (rows, y, jac) in zip(yaw, _readings(yaw, (3.0, -1.0), (-0.1, 0.05), 1),
                                    strict=True):
         f.heading(float(psi), 0.5)
+        steps.append(0)
         f.update(rows, y, jac, 0.1, 0.5)
-        assert len(f._held) <= 40                                # 20 s of readings
-    assert f.learning and f.n_learnt < 400
+        # one window held, plus what arrives while the copy catches up
+        assert len(f._held) <= window + window // (REREAD_PER_UPDATE - 1) + 1
+    # never a burst: the live step, and at most a few of the held ones, per update
+    assert max(steps) <= REREAD_PER_UPDATE + 1
+    assert f.learning and f._shadow is None and f.n_learnt < 400
     assert np.abs(np.array(f.b) - (-0.1, 0.05)).max() < 0.03, f.b

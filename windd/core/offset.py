@@ -27,9 +27,11 @@ The offset is updated only while the heading has turned enough to separate it fr
 wind: the heading spread 1 − |E[e^{iψ}]| over an exponential window of ``heading_window_s``
 (0: one heading; 1: all around) must reach ``min_heading_spread``; until then the gain on b
 is zero (its covariance stays honest). The readings taken meanwhile are kept (at most one
-heading window's worth), and when the spread reaches the threshold the filter goes back to
-its state before them and reads them again with the offset free: the start of a turn
-teaches the offset as much as its end (a 360° yaw opens the gate only after about 240°).
+heading window's worth), and when the spread reaches the threshold a second copy of the
+filter starts from the state before them and reads them again with the offset free,
+:data:`REREAD_PER_UPDATE` per update (never a burst in one tick), then takes over once it
+has caught up: the start of a turn teaches the offset as much as its end (a 360° yaw
+opens the gate only after about 240°).
 b is bounded to ±``bound_n`` per axis. A still-air trim or an outdoor yaw-rotation trim
 (:func:`solve_rotation`) sets b directly.
 
@@ -43,6 +45,11 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+REREAD_PER_UPDATE = 8
+"""Held readings the second copy of the filter reads again per update (module doc): at
+≈ 0.1 ms a Kalman step, about 1 ms of a tick, and a full heading window caught up in
+≈ 9 s of updates."""
 
 
 @dataclass(frozen=True)
@@ -131,11 +138,15 @@ class OffsetState:
     updates: int
 
 
+_Reading = tuple[np.ndarray, np.ndarray, np.ndarray, float, float]
+"""One measurement as :meth:`OffsetFilter.update` takes it: rows, y, J, σ, elapsed."""
+
+
 class OffsetFilter:
     """The joint wind / offset Kalman filter (module doc). ``dt_s``: the tick."""
 
-    __slots__ = ("_c", "_held", "_s", "_snap", "_w", "learning", "n_learnt", "p", "params",
-                 "x")
+    __slots__ = ("_c", "_held", "_reread", "_s", "_shadow", "_snap", "_w", "learning",
+                 "n_learnt", "p", "params", "x")
 
     def __init__(self, params: OffsetParams):
         self.params = params
@@ -155,8 +166,10 @@ class OffsetFilter:
         self._forget_held()
 
     def _forget_held(self) -> None:
-        self._held: list[tuple[np.ndarray, np.ndarray, np.ndarray, float, float]] = []
+        self._held: list[tuple[_Reading, bool]] = []
         self._snap: tuple[np.ndarray, np.ndarray] | None = None
+        self._shadow: tuple[np.ndarray, np.ndarray, int] | None = None
+        self._reread = 0
 
     def heading(self, yaw: float, dt_s: float) -> None:
         """Advance the heading-spread window by one tick at ``yaw`` (rad)."""
@@ -210,32 +223,41 @@ class OffsetFilter:
         the corrected force plus J b̂, minus the part the state does not hold): ``rows``
         (2, 2) the horizontal NED → map-frame rows, ``jac`` (2, 2) the map's Jacobian,
         ``meas_sd_m_s`` its residual σ per axis, ``elapsed_s`` since the last update.
-        Below the heading spread the reading is held; the first reading at it reads the
-        held ones again with the offset free (module doc)."""
+        Below the heading spread the reading is held; from the first reading at it a second
+        copy of the filter reads the held ones again with the offset free and takes over
+        once it has caught up (module doc)."""
         reading = (np.array(rows, float), np.array(y, float), np.array(jac, float),
                    float(meas_sd_m_s), float(elapsed_s))
-        self.learning = self.spread >= self.params.min_heading_spread
-        if self.learning:
-            if self._snap is not None:
-                self.x, self.p = self._snap[0].copy(), self._snap[1].copy()
-                for held in self._held:
-                    self.x, self.p = self._step(self.x, self.p, held, True)
-                    self.n_learnt += 1
-                self._forget_held()
-            self.x, self.p = self._step(self.x, self.p, reading, True)
+        self.learning = learn = self.spread >= self.params.min_heading_spread
+        if self._shadow is None and self._snap is not None and learn:
+            self._shadow = (self._snap[0].copy(), self._snap[1].copy(), 0)
+            self._reread = len(self._held)
+            self._held = [(r, True) for r, _ in self._held]
+        if self._shadow is not None:
+            self._held.append((reading, learn))
+        elif not learn:
+            if self._snap is None:
+                self._snap = (self.x.copy(), self.p.copy())
+            self._held.append((reading, False))
+            if len(self._held) > max(1, round(self.params.heading_window_s
+                                              / self.params.update_every_s)):
+                self._snap = self._step(*self._snap, *self._held.pop(0))
+        self.x, self.p = self._step(self.x, self.p, reading, learn)
+        if learn:
             self.n_learnt += 1
-            return
-        if self._snap is None:
-            self._snap = (self.x.copy(), self.p.copy())
-        self._held.append(reading)
-        if len(self._held) > max(1, round(self.params.heading_window_s
-                                          / self.params.update_every_s)):
-            x0, p0 = self._step(*self._snap, self._held.pop(0), False)
-            self._snap = (x0, p0)
-        self.x, self.p = self._step(self.x, self.p, reading, False)
+        if self._shadow is not None:
+            x, pm, k = self._shadow
+            for held in self._held[k:k + REREAD_PER_UPDATE]:
+                x, pm = self._step(x, pm, *held)
+            k = min(k + REREAD_PER_UPDATE, len(self._held))
+            if k < len(self._held):
+                self._shadow = (x, pm, k)
+            else:                                         # caught up: it takes over
+                self.x, self.p = x, pm
+                self.n_learnt += self._reread
+                self._forget_held()
 
-    def _step(self, x: np.ndarray, pm: np.ndarray,
-              reading: tuple[np.ndarray, np.ndarray, np.ndarray, float, float], learn: bool
+    def _step(self, x: np.ndarray, pm: np.ndarray, reading: _Reading, learn: bool
               ) -> tuple[np.ndarray, np.ndarray]:
         """The Kalman step of one held or new reading from state ``x`` (6,) and covariance
         ``pm`` (6, 6); ``learn`` False keeps the offset's gain at zero."""
