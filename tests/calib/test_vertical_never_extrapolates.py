@@ -1,7 +1,8 @@
 """Calibrated on the figure eight at 0, 4.2 and 8.5 m/s, flown at 12.1 m/s: the vertical
 polynomial holds its edge value beyond its calibrated force (flagged, σ doubled) instead of
 extrapolating to tens of m/s, so no valid vertical estimate comes from an extrapolated
-polynomial."""
+polynomial. And the calibration's own flights are not flagged for their load factor: the
+points' averaging shaves the load's peaks, the flag goes by the ticks flown."""
 
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import pytest
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.config import load_vehicle
 from windd.core.estimator import EstimateFlag, WindEstimator
+from windd.core.wind_model import model_from_arrays
 from windd.pipeline.run import align_log, read_vehicle_log
 from windd.pipeline.truth import load_truth
 from windd.sim.offline import run_offline
@@ -28,14 +30,36 @@ def flights(tmp_path_factory) -> dict[str, Path]:
     return out
 
 
-def test_the_vertical_model_holds_its_edge_beyond_the_calibrated_force(flights, tmp_path):
+@pytest.fixture(scope="module")
+def calibrated(flights, tmp_path_factory):
     from bench_fig8 import mocap_vehicle
 
-    vehicle = load_vehicle(mocap_vehicle("light", tmp_path))
+    vehicle = load_vehicle(mocap_vehicle("light", tmp_path_factory.mktemp("vehicle")))
     cal = [(flights[s] / "flight.csv", flights[s] / "wind_nominal.csv")
            for s in ("0", "4.2", "8.5")]
     model = calibrate(vehicle, cal, CalibrationOptions(noise_pass=False,
                                                        baselines=False)).model
+    return vehicle, model
+
+
+def test_the_calibration_flights_own_load_factors_are_not_flagged(flights, calibrated):
+    vehicle, model = calibrated
+    assert model.load_scale > 0 and model.load_flown is not None
+    lo, hi = model.load_range
+    flo, fhi = model.load_limits
+    assert flo < lo - 0.01 and fhi > hi + 0.01    # the ticks' peaks beyond the points'
+    for sp in ("0", "4.2", "8.5"):
+        s = align_log(read_vehicle_log(flights[sp] / "flight.csv", vehicle), 50.0)
+        e = WindEstimator(vehicle.estimator_params(), model).run_batch(s)
+        n = e.load[e.valid]
+        assert ((n < lo) | (n > hi)).mean() > 0.05  # what the points' range would flag
+        assert ((n < flo) | (n > fhi)).mean() < 0.005
+    arrays, meta = model.to_arrays()
+    assert model_from_arrays(arrays, meta).load_limits == model.load_limits
+
+
+def test_the_vertical_model_holds_its_edge_beyond_the_calibrated_force(flights, calibrated):
+    vehicle, model = calibrated
     lo, hi = model.vertical.fz_lo, model.vertical.fz_hi
     s = align_log(read_vehicle_log(flights["12.1"] / "flight.csv", vehicle), 50.0)
     e = WindEstimator(vehicle.estimator_params(), model).run_batch(s)

@@ -182,6 +182,9 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
                               sigma_bias="live")
 
     model = fit()
+    flown = [s.load_flown for s in summaries if s.load_flown is not None]
+    if flown:
+        model = replace(model, load_flown=(min(a for a, _ in flown), max(b for _, b in flown)))
     noise_h = noise_v = None
     if o.noise_pass:
         say("σ pass: the estimator with each fold's maps over the ticks that fold held out")

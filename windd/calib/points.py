@@ -61,10 +61,16 @@ class PointParams:
                              f"{self.steady_share_min!r}")
 
 
+LOAD_FLOWN_QUANTILES = (0.001, 0.999)
+"""A log's flown load range leaves out its rarest ticks (a bump at touchdown)."""
+
+
 @dataclass(frozen=True)
 class LogPoints:
     """What one log gave: ``mode`` used, ``points``, usable seconds and seconds dropped by
-    reason (``dropped_s``: input invalid, warming up, truth missing, not steady)."""
+    reason (``dropped_s``: input invalid, warming up, truth missing, not steady);
+    ``load_flown``: the range of the load factors of the ticks it used, as the quantiles
+    :data:`LOAD_FLOWN_QUANTILES` (None without a load or a used tick)."""
 
     log_path: str
     mode: str
@@ -73,6 +79,7 @@ class LogPoints:
     steady_share: float
     dropped_s: dict[str, float]
     accel_derived: bool = False
+    load_flown: tuple[float, float] | None = None
 
     def describe(self) -> str:
         """One line for the calibration's output."""
@@ -153,8 +160,11 @@ def log_points(d: LogData, k: int, mode: str, p: PointParams, rate_hz: float
         block = k * 1_000_000 + np.floor((t0 - t_first) / p.block_s).astype(np.int64)
     pts = Points(f_c, ar_c, f_sd, np.full(n, k, int), t0, t1, yaw, ld, wt,
                  np.full(n, mode), block)
+    flown = used & np.isfinite(load) if d.load is not None else np.zeros(len(t), bool)
+    lf = (tuple(float(x) for x in np.quantile(load[flown], LOAD_FLOWN_QUANTILES))
+          if flown.any() else None)
     summary = LogPoints(d.log_path, mode, n, float(used.sum()) / rate_hz, steady_share(d),
-                        _drops(d, used, rate_hz), d.accel_derived)
+                        _drops(d, used, rate_hz), d.accel_derived, lf)
     return pts, summary
 
 

@@ -12,7 +12,10 @@ angular correction, :mod:`windd.core.direction`); ``form`` says which the estima
 Load: rotor drag grows with thrust, so in manoeuvres (a vertical figure eight changes the
 thrust by ±30 %) the same airflow gives another force. Where a calibration spans the load
 factor, the TPS gets a third input ``load_scale`` × (n − 1) (N), n held within the
-calibrated ``load_range`` (never extrapolated; outside it the estimate is flagged).
+calibrated ``load_range`` (never extrapolated). The estimate is flagged beyond the load
+factors the calibration flights flew through (``load_flown``): a time-resolved point
+averages its ticks, which shaves the peaks of an oscillating load (±0.3 in a figure eight)
+off ``load_range``, and a tick the calibration itself flew is not an extrapolation.
 Vertical: :mod:`windd.core.vertical`. σ and the calibrated range:
 :mod:`windd.core.uncertainty`. σ_h is per horizontal axis (E|e_h|² = 2 σ_h²). Fitting:
 :mod:`windd.core.model_fit`.
@@ -112,6 +115,10 @@ class WindModel:
     """N per unit load factor of the TPS's third input; 0 = the map ignores the load."""
     load_range: tuple[float, float] = (1.0, 1.0)
     """Calibrated load factors; the TPS holds the load at these edges."""
+    load_flown: tuple[float, float] | None = None
+    """Load factors of the calibration's own ticks (their range before the points'
+    averaging; never narrower than ``load_range``); beyond them the estimate is flagged
+    EXTRAPOLATED. None: ``load_range``."""
 
     def sigma_h_table(self, form: str | None = None) -> SigmaTable:
         """The σ_h table of ``form`` (default the model's)."""
@@ -178,15 +185,26 @@ class WindModel:
         calibrated range."""
         if self.range.outside1(fx, fy, fz):
             return True
-        return self.load_scale > 0.0 and not (self.load_range[0] <= load <= self.load_range[1])
+        lo, hi = self.load_limits
+        return self.load_scale > 0.0 and not (lo <= load <= hi)
 
     def outside(self, f_c: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
         """Extrapolation flags (N,) for forces (N, 3) and load factors (N,)."""
         out = self.range.outside(f_c)
         if self.load_scale > 0.0 and load is not None:
             n = np.asarray(load, float)
-            out = out | (n < self.load_range[0]) | (n > self.load_range[1])
+            lo, hi = self.load_limits
+            out = out | (n < lo) | (n > hi)
         return out
+
+    @property
+    def load_limits(self) -> tuple[float, float]:
+        """Load factors beyond which the estimate is flagged (``load_flown`` with
+        ``load_range``)."""
+        a, b = self.load_range
+        if self.load_flown is None:
+            return a, b
+        return min(a, self.load_flown[0]), max(b, self.load_flown[1])
 
     def _direction(self) -> DirectionModel:
         if self.direction is None:
@@ -217,6 +235,7 @@ class WindModel:
             frame=self.frame,
             load_scale=self.load_scale,
             load_range=list(self.load_range),
+            load_flown=None if self.load_flown is None else list(self.load_flown),
             lambda_scalar=self.scalar.smoothing,
             lambda_vector=self.vector.smoothing,
             vertical_fz_coeffs=list(self.vertical.fz_coeffs),
@@ -264,6 +283,8 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
         load_scale = float(meta.get("load_scale", 0.0))
         lr = meta.get("load_range", [1.0, 1.0])
         load_range = (float(lr[0]), float(lr[1]))
+        lf = meta.get("load_flown")
+        load_flown = None if lf is None else (float(lf[0]), float(lf[1]))
         x = tps_inputs(table.f_c[:, :2], table.load, f0, load_scale, load_range)
         speed = np.hypot(ar[:, 0], ar[:, 1])
         vector = _tps(arrays, "vector", x, ar[:, :2], float(meta["lambda_vector"]))
@@ -296,6 +317,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
             frame=_frame(frame),
             load_scale=load_scale,
             load_range=load_range,
+            load_flown=load_flown,
         )
         if "direction" not in meta:  # as fit_wind_model sets it: the map's own zero
             from windd.core.trim import zero_airspeed_force
