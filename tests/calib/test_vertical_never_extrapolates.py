@@ -4,6 +4,7 @@ extrapolating to tens of m/s, so no valid vertical estimate comes from an extrap
 polynomial. And the calibration's own flights are not flagged for their load factor: the
 points' averaging shaves the load's peaks, the flag goes by the ticks flown."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -74,3 +75,37 @@ def test_the_vertical_model_holds_its_edge_beyond_the_calibrated_force(flights, 
     err = e.wind_n[e.valid, 2] - truth[e.valid, 2]
     assert np.sqrt(np.mean(err**2)) < 1.5         # not the 7.6 m/s of an extrapolation
     assert np.abs(err).max() < 5.0
+
+
+def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_doubles_it(flights,
+                                                                               calibrated):
+    vehicle, model = calibrated
+    lo, hi = model.load_range
+    s = align_log(read_vehicle_log(flights["8.5"] / "flight.csv", vehicle), 50.0)
+    est = WindEstimator(vehicle.estimator_params(), model)
+    e = est.run_batch(s)
+    held = e.valid & ((e.load < lo) | (e.load > hi))
+    hold = model.load_hold_sigma(e.force_c, e.load)
+    assert held.sum() > 100 and (hold[held] > 0).all() and (hold[e.valid & ~held] == 0).all()
+    assert np.median(hold[held]) < np.median(e.sigma_h[held])
+    # flagged by the load alone (the points' range as the limit): flagged, σ not doubled
+    narrow = dataclasses.replace(model, load_flown=None)
+    n = WindEstimator(vehicle.estimator_params(), narrow).run_batch(s)
+    flagged = (n.flags & int(EstimateFlag.EXTRAPOLATED)) != 0
+    assert (flagged[held]).all()
+    np.testing.assert_allclose(n.sigma_h[held], e.sigma_h[held], rtol=1e-12)
+    # streaming agrees with the batch, with loads held and forces beyond the range
+    fast = align_log(read_vehicle_log(flights["12.1"] / "flight.csv", vehicle), 50.0)
+    for b in (s, fast):
+        est = WindEstimator(vehicle.estimator_params(), model)
+        batch = est.run_batch(b)
+        stream = [est.step(b.row(i)) for i in range(len(b))]
+        np.testing.assert_allclose([x.sigma_h for x in stream], batch.sigma_h, atol=1e-9,
+                                   equal_nan=True)
+        assert [int(x.flags) for x in stream] == [int(f) for f in batch.flags]
+    beyond = batch.valid & model.range.outside(batch.force_c)
+    assert beyond.sum() > 100
+    wide = dataclasses.replace(model, range=dataclasses.replace(
+        model.range, fh_max=tuple(1e3 for _ in model.range.fh_max), fz_min=-1e3, fz_max=1e3))
+    w = WindEstimator(vehicle.estimator_params(), wide).run_batch(fast)
+    np.testing.assert_allclose(batch.sigma_h[beyond], 2.0 * w.sigma_h[beyond], rtol=1e-12)

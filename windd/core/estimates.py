@@ -28,9 +28,12 @@ class EstimateFlag(IntFlag):
     INPUT_INVALID = 2
     WARMING_UP = 4
     EXTRAPOLATED = 8
-    """Force or load outside the calibrated range: still reported, σ (horizontal and
-    vertical) multiplied by :data:`EXTRAPOLATION_SIGMA_FACTOR` (beyond the largest
-    calibrated airspeed the σ tables grow with the airspeed besides)."""
+    """Force or load outside the calibrated range: still reported. A force outside it
+    multiplies σ (horizontal and vertical) by :data:`EXTRAPOLATION_SIGMA_FACTOR` (beyond the
+    largest calibrated airspeed the σ tables grow with the airspeed besides). A load beyond
+    the loads the calibration flew does not: the map holds the load at its edge and σ_h
+    carries what that leaves out wherever it holds it
+    (:meth:`~windd.core.wind_model.WindModel.load_hold_sigma`)."""
     RESET = 16
     """This tick started the estimator afresh."""
     TILT_LIMIT = 32
@@ -41,8 +44,10 @@ class EstimateFlag(IntFlag):
 
 
 EXTRAPOLATION_SIGMA_FACTOR = 2.0
-"""σ of an EXTRAPOLATED estimate, in multiples of the calibrated σ: the map's tail and the
-vertical model's held edge value are guesses beyond the data."""
+"""σ of an estimate whose force is outside the calibrated range, in multiples of the
+calibrated σ: the map's tail and the vertical model's held edge value are guesses beyond the
+data (in the tunnel at 9–10 m/s, beyond a sweep's range, the error is 1.3–1.8 times the
+table's σ)."""
 
 INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
                 | EstimateFlag.TILT_LIMIT | EstimateFlag.IMPLAUSIBLE)

@@ -307,7 +307,9 @@ class WindEstimator(BatchEstimation):
             v = s.vel_n
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
-        if model.outside1(*off.corrected(*force_c), load):
+        fc = off.corrected(*force_c)
+        beyond = model.range.outside1(*fc)
+        if beyond or model.load_outside1(load):
             flags |= _EXTRAP
         # "not <=" also catches NaN (an overflowed map or filter)
         if (not math.hypot(wind[0], wind[1]) <= p.wind_h_max_m_s
@@ -317,6 +319,9 @@ class WindEstimator(BatchEstimation):
             return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
                             EstimateFlag(flags), load)
         sig_h = self._sigma_h1(speed)
+        hold = model.load_hold_sigma1(*fc, self._form, load)
+        if hold > 0.0:
+            sig_h = math.hypot(sig_h, hold)
         sig_v = model.sigma_v.eval1(math.sqrt(speed * speed + az * az) if self._sv_3d
                                     else abs(az))
         if self._live_bias:
@@ -324,7 +329,7 @@ class WindEstimator(BatchEstimation):
         if self._lag_on:
             sig_h = math.sqrt(sig_h * sig_h + lag_h)
             sig_v = math.sqrt(sig_v * sig_v + lag_v)
-        if flags & _EXTRAP:
+        if beyond:
             sig_h *= EXTRAPOLATION_SIGMA_FACTOR
             sig_v *= EXTRAPOLATION_SIGMA_FACTOR
         return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags), load)

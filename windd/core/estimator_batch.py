@@ -224,7 +224,8 @@ class BatchEstimation:
             else:
                 vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            ext = model.outside(corr, load)
+            beyond = model.range.outside(corr)
+            ext = beyond | model.load_outside(load)
             flags[idx[ext]] |= _EXTRAP
             with np.errstate(invalid="ignore"):
                 implausible = ~((np.hypot(w[:, 0], w[:, 1]) <= p.wind_h_max_m_s)
@@ -235,6 +236,8 @@ class BatchEstimation:
             wind[gi], air[gi] = w[good], a_rel[good]
             sh = self._sigma_h(speed[good])  # type: ignore[misc]
             sig_h[gi] = np.hypot(sh, bias_sd[good]) if self._live_bias else sh
+            hold = model.load_hold_sigma(corr[good], load[good], self._form)
+            sig_h[gi] = np.where(hold > 0.0, np.hypot(sig_h[gi], hold), sig_h[gi])
             sv = model.sigma_v(np.hypot(speed[good], ar_c[good, 2]) if self._sv_3d
                                else np.abs(ar_c[good, 2]))
             sig_v[gi] = np.hypot(sv, bias_sdv[good]) if self._live_bias else sv
@@ -243,7 +246,7 @@ class BatchEstimation:
                 sig_v[gi] = np.sqrt(sig_v[gi] ** 2 + lag_v[good])
             out_lag = np.full((n, 2), np.nan)
             out_lag[idx] = np.column_stack([lag_h, lag_v])
-            grow = np.where(ext[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
+            grow = np.where(beyond[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
             sig_h[gi] *= grow
             sig_v[gi] *= grow
         valid = (flags & _BAD) == 0

@@ -89,6 +89,11 @@ class CalibrationTable:
         return np.ones(len(self.f_c)) if self.load is None else np.asarray(self.load, float)
 
 
+LOAD_SLOPE_SPAN = 0.1
+"""The load slope of a held load is the map's change over this share of its load span."""
+SQRT2 = math.sqrt(2.0)
+
+
 @dataclass(frozen=True)
 class WindModel:
     """A fitted force-to-wind map for one vehicle."""
@@ -183,18 +188,61 @@ class WindModel:
     def outside1(self, fx: float, fy: float, fz: float, load: float = 1.0) -> bool:
         """True when a force (and, for a map that reads it, the load) is outside the
         calibrated range."""
-        if self.range.outside1(fx, fy, fz):
-            return True
-        lo, hi = self.load_limits
-        return self.load_scale > 0.0 and not (lo <= load <= hi)
+        return self.range.outside1(fx, fy, fz) or self.load_outside1(load)
 
     def outside(self, f_c: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
         """Extrapolation flags (N,) for forces (N, 3) and load factors (N,)."""
         out = self.range.outside(f_c)
-        if self.load_scale > 0.0 and load is not None:
-            n = np.asarray(load, float)
-            lo, hi = self.load_limits
-            out = out | (n < lo) | (n > hi)
+        return out if load is None else out | self.load_outside(load)
+
+    def load_outside1(self, load: float) -> bool:
+        """True when a map that reads the load gets one beyond :attr:`load_limits`."""
+        lo, hi = self.load_limits
+        return self.load_scale > 0.0 and not (lo <= load <= hi)
+
+    def load_outside(self, load: np.ndarray) -> np.ndarray:
+        """:meth:`load_outside1` for load factors (N,)."""
+        n = np.asarray(load, float)
+        if self.load_scale <= 0.0:
+            return np.zeros(n.shape, bool)
+        lo, hi = self.load_limits
+        return ~((n >= lo) & (n <= hi))
+
+    def load_hold_sigma1(self, fx: float, fy: float, fz: float, form: str | None,
+                         load: float) -> float:
+        """σ per horizontal axis (m/s) that holding the load at the edge of ``load_range``
+        adds (0 within it, and for a map that ignores the load): the load dependence left
+        out, to first order the map's load slope at the edge times the distance beyond it,
+        |∂A_h/∂n| |n − n_edge| / √2. The slope is the map's change over
+        :data:`LOAD_SLOPE_SPAN` of its load span, inward from the edge."""
+        lo, hi = self.load_range
+        if self.load_scale <= 0.0 or hi <= lo or lo <= load <= hi:
+            return 0.0
+        edge = hi if load > hi else lo
+        step = LOAD_SLOPE_SPAN * (hi - lo) * (1.0 if load > hi else -1.0)
+        a = self.predict1(fx, fy, fz, form, edge)
+        b = self.predict1(fx, fy, fz, form, edge - step)
+        return math.hypot(a[0] - b[0], a[1] - b[1]) / abs(step) * abs(load - edge) / SQRT2
+
+    def load_hold_sigma(self, f_c: np.ndarray, load: np.ndarray | None,
+                        form: str | None = None) -> np.ndarray:
+        """:meth:`load_hold_sigma1` for forces (N, 3) and load factors (N,) (None: 0)."""
+        f_c = np.asarray(f_c, float)
+        out = np.zeros(len(f_c))
+        lo, hi = self.load_range
+        if load is None or self.load_scale <= 0.0 or hi <= lo:
+            return out
+        n = np.asarray(load, float)
+        above, below = n > hi, n < lo
+        sel = above | below
+        if not sel.any():
+            return out
+        edge = np.where(above[sel], hi, lo)
+        step = LOAD_SLOPE_SPAN * (hi - lo) * np.where(above[sel], 1.0, -1.0)
+        a = self.predict(f_c[sel], form, edge)
+        b = self.predict(f_c[sel], form, edge - step)
+        out[sel] = (np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1]) / np.abs(step)
+                    * np.abs(n[sel] - edge) / SQRT2)
         return out
 
     @property
