@@ -109,3 +109,15 @@ def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_doubles_it(
         model.range, fh_max=tuple(1e3 for _ in model.range.fh_max), fz_min=-1e3, fz_max=1e3))
     w = WindEstimator(vehicle.estimator_params(), wide).run_batch(fast)
     np.testing.assert_allclose(batch.sigma_h[beyond], 2.0 * w.sigma_h[beyond], rtol=1e-12)
+
+
+def test_a_load_far_beyond_the_calibrated_span_doubles_sigma(calibrated):
+    _, model = calibrated
+    lo, hi = model.load_range
+    f = np.array([[1.0, 0.5, -1.0]] * 3)
+    n = np.array([hi + 0.5 * (hi - lo), hi + 1.5 * (hi - lo), lo - 1.5 * (hi - lo)])
+    assert model.load_outside(n).all()
+    assert list(model.load_far(n)) == [False, True, True]
+    assert [model.load_far1(x) for x in n] == [False, True, True]
+    assert np.allclose(model.load_hold_sigma(f, n),
+                       [model.load_hold_sigma1(*f[0], None, x) for x in n], atol=1e-12)

@@ -33,7 +33,8 @@ class EstimateFlag(IntFlag):
     largest calibrated airspeed the σ tables grow with the airspeed besides). A load beyond
     the loads the calibration flew does not: the map holds the load at its edge and σ_h
     carries what that leaves out wherever it holds it
-    (:meth:`~windd.core.wind_model.WindModel.load_hold_sigma`)."""
+    (:meth:`~windd.core.wind_model.WindModel.load_hold_sigma`), unless the load is beyond
+    the calibrated loads by more than their own span: then σ doubles too."""
     RESET = 16
     """This tick started the estimator afresh."""
     TILT_LIMIT = 32

@@ -308,7 +308,7 @@ class WindEstimator(BatchEstimation):
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
         fc = off.corrected(*force_c)
-        beyond = model.range.outside1(*fc)
+        beyond = model.range.outside1(*fc) or model.load_far1(load)
         if beyond or model.load_outside1(load):
             flags |= _EXTRAP
         # "not <=" also catches NaN (an overflowed map or filter)

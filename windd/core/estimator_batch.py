@@ -224,7 +224,7 @@ class BatchEstimation:
             else:
                 vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            beyond = model.range.outside(corr)
+            beyond = model.range.outside(corr) | model.load_far(load)
             ext = beyond | model.load_outside(load)
             flags[idx[ext]] |= _EXTRAP
             with np.errstate(invalid="ignore"):

@@ -208,6 +208,21 @@ class WindModel:
         lo, hi = self.load_limits
         return ~((n >= lo) & (n <= hi))
 
+    def load_far1(self, load: float) -> bool:
+        """True when a map that reads the load gets one beyond ``load_range`` by more than
+        the range's own width: too far for the first-order hold of
+        :meth:`load_hold_sigma1`, σ doubles as for a force beyond the range."""
+        lo, hi = self.load_range
+        return self.load_scale > 0.0 and not (2 * lo - hi <= load <= 2 * hi - lo)
+
+    def load_far(self, load: np.ndarray) -> np.ndarray:
+        """:meth:`load_far1` for load factors (N,)."""
+        n = np.asarray(load, float)
+        if self.load_scale <= 0.0:
+            return np.zeros(n.shape, bool)
+        lo, hi = self.load_range
+        return ~((n >= 2 * lo - hi) & (n <= 2 * hi - lo))
+
     def load_hold_sigma1(self, fx: float, fy: float, fz: float, form: str | None,
                          load: float) -> float:
         """σ per horizontal axis (m/s) that holding the load at the edge of ``load_range``
