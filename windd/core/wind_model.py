@@ -197,31 +197,32 @@ class WindModel:
 
     def load_outside1(self, load: float) -> bool:
         """True when a map that reads the load gets one beyond :attr:`load_limits`."""
-        lo, hi = self.load_limits
-        return self.load_scale > 0.0 and not (lo <= load <= hi)
+        return self._load_beyond1(load, *self.load_limits)
 
     def load_outside(self, load: np.ndarray) -> np.ndarray:
         """:meth:`load_outside1` for load factors (N,)."""
-        n = np.asarray(load, float)
-        if self.load_scale <= 0.0:
-            return np.zeros(n.shape, bool)
-        lo, hi = self.load_limits
-        return ~((n >= lo) & (n <= hi))
+        return self._load_beyond(load, *self.load_limits)
 
     def load_far1(self, load: float) -> bool:
         """True when a map that reads the load gets one beyond ``load_range`` by more than
         the range's own width: too far for the first-order hold of
         :meth:`load_hold_sigma1`, σ doubles as for a force beyond the range."""
         lo, hi = self.load_range
-        return self.load_scale > 0.0 and not (2 * lo - hi <= load <= 2 * hi - lo)
+        return self._load_beyond1(load, 2 * lo - hi, 2 * hi - lo)
 
     def load_far(self, load: np.ndarray) -> np.ndarray:
         """:meth:`load_far1` for load factors (N,)."""
+        lo, hi = self.load_range
+        return self._load_beyond(load, 2 * lo - hi, 2 * hi - lo)
+
+    def _load_beyond1(self, load: float, lo: float, hi: float) -> bool:
+        return self.load_scale > 0.0 and not (lo <= load <= hi)
+
+    def _load_beyond(self, load: np.ndarray, lo: float, hi: float) -> np.ndarray:
         n = np.asarray(load, float)
         if self.load_scale <= 0.0:
             return np.zeros(n.shape, bool)
-        lo, hi = self.load_range
-        return ~((n >= 2 * lo - hi) & (n <= 2 * hi - lo))
+        return ~((n >= lo) & (n <= hi))
 
     def load_hold_sigma1(self, fx: float, fy: float, fz: float, form: str | None,
                          load: float) -> float:
