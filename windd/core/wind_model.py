@@ -185,11 +185,6 @@ class WindModel:
         out[:, 2] = self.vertical(f_c[:, 2], np.hypot(f_c[:, 0], f_c[:, 1]))
         return out
 
-    def outside1(self, fx: float, fy: float, fz: float, load: float = 1.0) -> bool:
-        """True when a force (and, for a map that reads it, the load) is outside the
-        calibrated range."""
-        return self.range.outside1(fx, fy, fz) or self.load_outside1(load)
-
     def outside(self, f_c: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
         """Extrapolation flags (N,) for forces (N, 3) and load factors (N,)."""
         out = self.range.outside(f_c)
