@@ -13,6 +13,7 @@ import pytest
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.config import load_vehicle
 from windd.core.estimator import EstimateFlag, WindEstimator
+from windd.core.uncertainty import calibrated_range
 from windd.core.wind_model import model_from_arrays
 from windd.pipeline.run import align_log, read_vehicle_log
 from windd.pipeline.truth import load_truth
@@ -59,6 +60,22 @@ def test_the_calibration_flights_own_load_factors_are_not_flagged(flights, calib
     assert model_from_arrays(arrays, meta).load_limits == model.load_limits
 
 
+def test_the_calibration_flights_own_forces_are_within_the_calibrated_range(flights,
+                                                                             calibrated):
+    """The points' averaging shaves the force's peaks too: the range of a time-resolved
+    log is its ticks'."""
+    vehicle, model = calibrated
+    points = calibrated_range(model.table.f_c)
+    s = align_log(read_vehicle_log(flights["0"] / "flight.csv", vehicle), 50.0)
+    e = WindEstimator(vehicle.estimator_params(), model).run_batch(s)
+    f = e.force_c[e.valid]
+    assert points.outside_h(f).mean() > 0.03      # what the points' range would flag
+    assert model.range.outside_h(f).mean() < 0.005
+    assert all(a >= b for a, b in zip(model.range.fh_max, points.fh_max, strict=True))
+    arrays, meta = model.to_arrays()
+    assert model_from_arrays(arrays, meta).range == model.range
+
+
 def test_the_vertical_model_holds_its_edge_beyond_the_calibrated_force(flights, calibrated):
     vehicle, model = calibrated
     lo, hi = model.vertical.fz_lo, model.vertical.fz_hi
@@ -103,12 +120,24 @@ def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_doubles_it(
         np.testing.assert_allclose([x.sigma_h for x in stream], batch.sigma_h, atol=1e-9,
                                    equal_nan=True)
         assert [int(x.flags) for x in stream] == [int(f) for f in batch.flags]
-    beyond = batch.valid & model.range.outside(batch.force_c)
-    assert beyond.sum() > 100
     wide = dataclasses.replace(model, range=dataclasses.replace(
         model.range, fh_max=tuple(1e3 for _ in model.range.fh_max), fz_min=-1e3, fz_max=1e3))
-    w = WindEstimator(vehicle.estimator_params(), wide).run_batch(fast)
-    np.testing.assert_allclose(batch.sigma_h[beyond], 2.0 * w.sigma_h[beyond], rtol=1e-12)
+    still = align_log(read_vehicle_log(flights["0"] / "flight.csv", vehicle), 50.0)
+    counts = []
+    for b in (fast, still):
+        e = WindEstimator(vehicle.estimator_params(), model).run_batch(b)
+        w = WindEstimator(vehicle.estimator_params(), wide).run_batch(b)
+        force_h = e.valid & model.range.outside_h(e.force_c)
+        force_z = e.valid & model.range.outside_z(e.force_c)
+        only_z = force_z & ~force_h
+        counts.append((force_h.sum(), only_z.sum()))
+        # each map's σ doubles for its own inputs: (f_h, n) horizontal, (f_z, f_h) vertical
+        np.testing.assert_allclose(e.sigma_h[force_h], 2.0 * w.sigma_h[force_h], rtol=1e-12)
+        np.testing.assert_allclose(e.sigma_h[only_z], w.sigma_h[only_z], rtol=1e-12)
+        beyond_v = force_h | force_z
+        np.testing.assert_allclose(e.sigma_v[beyond_v], 2.0 * w.sigma_v[beyond_v], rtol=1e-12)
+        assert (e.flags[beyond_v] & int(EstimateFlag.EXTRAPOLATED)).all()
+    assert counts[0][0] > 100 and counts[1][1] > 10
 
 
 def test_a_load_far_beyond_the_calibrated_span_doubles_sigma(calibrated):

@@ -28,7 +28,14 @@ from windd.calib.coverage import Coverage, coverage_of
 from windd.calib.dataset import LogData, Points, prepare_log, with_wind
 from windd.calib.held_out_sigma import held_out_sigma
 from windd.calib.log_offsets import LogOffsets, align_by_map, align_log_offsets
-from windd.calib.points import LogPoints, PointParams, choose_mode, concat, log_points
+from windd.calib.points import (
+    LogPoints,
+    PointParams,
+    choose_mode,
+    concat,
+    force_flown,
+    log_points,
+)
 from windd.calib.segments import SegmentParams
 from windd.calib.unknown_wind import (
     SteadyWindFit,
@@ -185,6 +192,11 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     flown = [s.load_flown for s in summaries if s.load_flown is not None]
     if flown:
         model = replace(model, load_flown=(min(a for a, _ in flown), max(b for _, b in flown)))
+    rng = model.range
+    for k, (d, s) in enumerate(zip(logs, summaries, strict=True)):
+        if s.mode == "time" and d.usable.any():
+            rng = rng.widened(force_flown(d, None if offsets is None else offsets.shift_n[k]))
+    model = replace(model, range=rng)
     noise_h = noise_v = None
     if o.noise_pass:
         say("σ pass: the estimator with each fold's maps over the ticks that fold held out")

@@ -34,6 +34,7 @@ import numpy as np
 
 from windd.calib.dataset import LogData, Points
 from windd.core.estimates import EstimateFlag
+from windd.core.uncertainty import sector_fh_max
 
 POINT_MODES = ("auto", "steady", "time")
 
@@ -89,6 +90,18 @@ class LogPoints:
                 + (f"; dropped: {drops}" if drops else "")
                 + ("; no accelerometer: acceleration derived from velocity"
                    if self.accel_derived else ""))
+
+
+def force_flown(d: LogData, shift_n: np.ndarray | None = None) -> tuple[float, ...]:
+    """Per force sector (:func:`~windd.core.uncertainty.sector_fh_max`), |f_h| (N) of a
+    time-resolved log's usable ticks at the upper :data:`LOAD_FLOWN_QUANTILES`, their map-frame
+    forces shifted by the log's calibration shift ``shift_n`` (3,) N (None: none). Each of
+    those ticks is a calibration sample, though its point averages the force's peaks away;
+    a steady hold's ticks add only noise around its mean, so steady logs have none."""
+    f = np.asarray(d.estimates.force_c, float)[d.usable]
+    if shift_n is not None:
+        f = f + np.asarray(shift_n, float)
+    return sector_fh_max(f, LOAD_FLOWN_QUANTILES[1])
 
 
 def steady_share(d: LogData) -> float:

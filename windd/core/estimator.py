@@ -308,8 +308,11 @@ class WindEstimator(BatchEstimation):
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
         fc = off.corrected(*force_c)
-        beyond = model.range.outside1(*fc) or model.load_far1(load)
-        if beyond or model.load_outside1(load):
+        # The horizontal map reads (f_x, f_y, n), the vertical one (f_z, |f_h|).
+        force_h = model.range.outside_h1(fc[0], fc[1])
+        beyond_h = force_h or model.load_far1(load)
+        beyond_v = force_h or model.range.outside_z1(fc[2])
+        if beyond_h or beyond_v or model.load_outside1(load):
             flags |= _EXTRAP
         # "not <=" also catches NaN (an overflowed map or filter)
         if (not math.hypot(wind[0], wind[1]) <= p.wind_h_max_m_s
@@ -329,7 +332,8 @@ class WindEstimator(BatchEstimation):
         if self._lag_on:
             sig_h = math.sqrt(sig_h * sig_h + lag_h)
             sig_v = math.sqrt(sig_v * sig_v + lag_v)
-        if beyond:
+        if beyond_h:
             sig_h *= EXTRAPOLATION_SIGMA_FACTOR
+        if beyond_v:
             sig_v *= EXTRAPOLATION_SIGMA_FACTOR
         return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags), load)

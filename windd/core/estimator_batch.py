@@ -224,8 +224,10 @@ class BatchEstimation:
             else:
                 vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            beyond = model.range.outside(corr) | model.load_far(load)
-            ext = beyond | model.load_outside(load)
+            force_h = model.range.outside_h(corr)
+            beyond_h = force_h | model.load_far(load)
+            beyond_v = force_h | model.range.outside_z(corr)
+            ext = beyond_h | beyond_v | model.load_outside(load)
             flags[idx[ext]] |= _EXTRAP
             with np.errstate(invalid="ignore"):
                 implausible = ~((np.hypot(w[:, 0], w[:, 1]) <= p.wind_h_max_m_s)
@@ -246,9 +248,8 @@ class BatchEstimation:
                 sig_v[gi] = np.sqrt(sig_v[gi] ** 2 + lag_v[good])
             out_lag = np.full((n, 2), np.nan)
             out_lag[idx] = np.column_stack([lag_h, lag_v])
-            grow = np.where(beyond[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
-            sig_h[gi] *= grow
-            sig_v[gi] *= grow
+            sig_h[gi] *= np.where(beyond_h[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
+            sig_v[gi] *= np.where(beyond_v[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
         valid = (flags & _BAD) == 0
         return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
                              out_load, None if model is None else out_lag)

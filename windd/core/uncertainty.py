@@ -11,6 +11,7 @@ extrapolation flag.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -162,33 +163,53 @@ class CalibratedRange:
         # A sector's own limit, or its neighbours' if it saw less (sparse sectors).
         return max(self.fh_max[k - 1], self.fh_max[k], self.fh_max[(k + 1) % SECTORS])
 
+    def widened(self, fh_max: tuple[float, ...]) -> CalibratedRange:
+        """This range with each sector's limit at least ``fh_max`` (N, :data:`SECTORS`)."""
+        return dataclasses.replace(self, fh_max=tuple(
+            max(a, b) for a, b in zip(self.fh_max, fh_max, strict=True)))
+
+    def outside_h1(self, m: float, n: float) -> bool:
+        """True when the horizontal force (m, n) lies beyond its sector's limit."""
+        return math.hypot(m, n) > self._limit(m, n) * (1 + self.margin)
+
+    def outside_z1(self, fz: float) -> bool:
+        """True when the vertical force f_z lies beyond the calibrated f_z."""
+        span = self.fz_max - self.fz_min
+        return fz < self.fz_min - self.margin * span or fz > self.fz_max + self.margin * span
+
     def outside1(self, m: float, n: float, fz: float) -> bool:
         """True when (m, n, f_z) lies outside the calibrated range."""
-        span = self.fz_max - self.fz_min
-        return (
-            math.hypot(m, n) > self._limit(m, n) * (1 + self.margin)
-            or fz < self.fz_min - self.margin * span
-            or fz > self.fz_max + self.margin * span
-        )
+        return self.outside_h1(m, n) or self.outside_z1(fz)
 
-    def outside(self, f_c: np.ndarray) -> np.ndarray:
-        """Extrapolation flags (N,) for heading-frame forces (N, 3)."""
-        m, n, fz = f_c[:, 0], f_c[:, 1], f_c[:, 2]
+    def outside_h(self, f_c: np.ndarray) -> np.ndarray:
+        """:meth:`outside_h1` for forces (N, ≥2)."""
+        m, n = f_c[:, 0], f_c[:, 1]
         k = (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
         lim = np.asarray(self.fh_max)
         limit = np.maximum(np.maximum(lim[k - 1], lim[k]), lim[(k + 1) % SECTORS])
+        return np.hypot(m, n) > limit * (1 + self.margin)
+
+    def outside_z(self, f_c: np.ndarray) -> np.ndarray:
+        """:meth:`outside_z1` for forces (N, 3)."""
         span = self.fz_max - self.fz_min
-        return (
-            (np.hypot(m, n) > limit * (1 + self.margin))
-            | (fz < self.fz_min - self.margin * span)
-            | (fz > self.fz_max + self.margin * span)
-        )
+        fz = f_c[:, 2]
+        return (fz < self.fz_min - self.margin * span) | (fz > self.fz_max + self.margin * span)
+
+    def outside(self, f_c: np.ndarray) -> np.ndarray:
+        """Extrapolation flags (N,) for heading-frame forces (N, 3)."""
+        return self.outside_h(f_c) | self.outside_z(f_c)
+
+
+def sector_fh_max(f_c: np.ndarray, quantile: float = 1.0) -> tuple[float, ...]:
+    """Per sector of atan2(n, m) (:data:`SECTORS`), the ``quantile`` of |f_h| (N) of the
+    forces (N, ≥2) in it (1: the largest); 0 for an empty sector."""
+    m, n = f_c[:, 0], f_c[:, 1]
+    k = (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
+    mag = np.hypot(m, n)
+    return tuple(float(np.quantile(mag[k == s], quantile)) if np.any(k == s) else 0.0
+                 for s in range(SECTORS))
 
 
 def calibrated_range(f_c: np.ndarray) -> CalibratedRange:
     """The range covered by training forces (N, 3) in C."""
-    m, n = f_c[:, 0], f_c[:, 1]
-    k = (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
-    mag = np.hypot(m, n)
-    fh = [float(mag[k == s].max()) if np.any(k == s) else 0.0 for s in range(SECTORS)]
-    return CalibratedRange(tuple(fh), float(f_c[:, 2].min()), float(f_c[:, 2].max()))
+    return CalibratedRange(sector_fh_max(f_c), float(f_c[:, 2].min()), float(f_c[:, 2].max()))
