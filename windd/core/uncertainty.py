@@ -184,7 +184,7 @@ class CalibratedRange:
     def outside_h(self, f_c: np.ndarray) -> np.ndarray:
         """:meth:`outside_h1` for forces (N, ≥2)."""
         m, n = f_c[:, 0], f_c[:, 1]
-        k = (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
+        k = _sectors(m, n)
         lim = np.asarray(self.fh_max)
         limit = np.maximum(np.maximum(lim[k - 1], lim[k]), lim[(k + 1) % SECTORS])
         return np.hypot(m, n) > limit * (1 + self.margin)
@@ -200,11 +200,16 @@ class CalibratedRange:
         return self.outside_h(f_c) | self.outside_z(f_c)
 
 
+def _sectors(m: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Sector index (N,) of atan2(n, m), 0 … :data:`SECTORS` − 1."""
+    return (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
+
+
 def sector_fh_max(f_c: np.ndarray, quantile: float = 1.0) -> tuple[float, ...]:
     """Per sector of atan2(n, m) (:data:`SECTORS`), the ``quantile`` of |f_h| (N) of the
     forces (N, ≥2) in it (1: the largest); 0 for an empty sector."""
     m, n = f_c[:, 0], f_c[:, 1]
-    k = (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
+    k = _sectors(m, n)
     mag = np.hypot(m, n)
     return tuple(float(np.quantile(mag[k == s], quantile)) if np.any(k == s) else 0.0
                  for s in range(SECTORS))
