@@ -62,8 +62,9 @@ class PointParams:
                              f"{self.steady_share_min!r}")
 
 
-LOAD_FLOWN_QUANTILES = (0.001, 0.999)
-"""A log's flown load range leaves out its rarest ticks (a bump at touchdown)."""
+FLOWN_QUANTILES = (0.001, 0.999)
+"""A log's flown load range, and its flown force per sector (the upper one), leave out its
+rarest ticks (a bump at touchdown)."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,7 @@ class LogPoints:
     """What one log gave: ``mode`` used, ``points``, usable seconds and seconds dropped by
     reason (``dropped_s``: input invalid, warming up, truth missing, not steady);
     ``load_flown``: the range of the load factors of the ticks it used, as the quantiles
-    :data:`LOAD_FLOWN_QUANTILES` (None without a load or a used tick)."""
+    :data:`FLOWN_QUANTILES` (None without a load or a used tick)."""
 
     log_path: str
     mode: str
@@ -94,14 +95,14 @@ class LogPoints:
 
 def force_flown(d: LogData, shift_n: np.ndarray | None = None) -> tuple[float, ...]:
     """Per force sector (:func:`~windd.core.uncertainty.sector_fh_max`), |f_h| (N) of a
-    time-resolved log's usable ticks at the upper :data:`LOAD_FLOWN_QUANTILES`, their map-frame
+    time-resolved log's usable ticks at the upper :data:`FLOWN_QUANTILES`, their map-frame
     forces shifted by the log's calibration shift ``shift_n`` (3,) N (None: none). Each of
     those ticks is a calibration sample, though its point averages the force's peaks away;
     a steady hold's ticks add only noise around its mean, so steady logs have none."""
     f = np.asarray(d.estimates.force_c, float)[d.usable]
     if shift_n is not None:
         f = f + np.asarray(shift_n, float)
-    return sector_fh_max(f, LOAD_FLOWN_QUANTILES[1])
+    return sector_fh_max(f, FLOWN_QUANTILES[1])
 
 
 def steady_share(d: LogData) -> float:
@@ -174,7 +175,7 @@ def log_points(d: LogData, k: int, mode: str, p: PointParams, rate_hz: float
     pts = Points(f_c, ar_c, f_sd, np.full(n, k, int), t0, t1, yaw, ld, wt,
                  np.full(n, mode), block)
     flown = used & np.isfinite(load) if d.load is not None else np.zeros(len(t), bool)
-    lf = (tuple(float(x) for x in np.quantile(load[flown], LOAD_FLOWN_QUANTILES))
+    lf = (tuple(float(x) for x in np.quantile(load[flown], FLOWN_QUANTILES))
           if flown.any() else None)
     summary = LogPoints(d.log_path, mode, n, float(used.sum()) / rate_hz, steady_share(d),
                         _drops(d, used, rate_hz), d.accel_derived, lf)

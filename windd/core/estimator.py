@@ -308,11 +308,8 @@ class WindEstimator(BatchEstimation):
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
         fc = off.corrected(*force_c)
-        # The horizontal map reads (f_x, f_y, n), the vertical one (f_z, |f_h|).
-        force_h = model.range.outside_h1(fc[0], fc[1])
-        beyond_h = force_h or model.load_far1(load)
-        beyond_v = force_h or model.range.outside_z1(fc[2])
-        if beyond_h or beyond_v or model.load_outside1(load):
+        beyond_h, beyond_v, flagged = model.extrapolation1(*fc, load)
+        if flagged:
             flags |= _EXTRAP
         # "not <=" also catches NaN (an overflowed map or filter)
         if (not math.hypot(wind[0], wind[1]) <= p.wind_h_max_m_s

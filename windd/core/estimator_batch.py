@@ -224,10 +224,7 @@ class BatchEstimation:
             else:
                 vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            force_h = model.range.outside_h(corr)
-            beyond_h = force_h | model.load_far(load)
-            beyond_v = force_h | model.range.outside_z(corr)
-            ext = beyond_h | beyond_v | model.load_outside(load)
+            beyond_h, beyond_v, ext = model.extrapolation(corr, load)
             flags[idx[ext]] |= _EXTRAP
             with np.errstate(invalid="ignore"):
                 implausible = ~((np.hypot(w[:, 0], w[:, 1]) <= p.wind_h_max_m_s)

@@ -177,10 +177,6 @@ class CalibratedRange:
         span = self.fz_max - self.fz_min
         return fz < self.fz_min - self.margin * span or fz > self.fz_max + self.margin * span
 
-    def outside1(self, m: float, n: float, fz: float) -> bool:
-        """True when (m, n, f_z) lies outside the calibrated range."""
-        return self.outside_h1(m, n) or self.outside_z1(fz)
-
     def outside_h(self, f_c: np.ndarray) -> np.ndarray:
         """:meth:`outside_h1` for forces (N, ≥2)."""
         m, n = f_c[:, 0], f_c[:, 1]

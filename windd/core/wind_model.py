@@ -185,10 +185,34 @@ class WindModel:
         out[:, 2] = self.vertical(f_c[:, 2], np.hypot(f_c[:, 0], f_c[:, 1]))
         return out
 
+    def extrapolation1(self, fx: float, fy: float, fz: float, load: float
+                       ) -> tuple[bool, bool, bool]:
+        """For one (offset-corrected) force (N) and load factor: whether σ_h doubles, whether
+        σ_v doubles, and whether the estimate is flagged EXTRAPOLATED. Each map's σ doubles
+        for its own inputs beyond the range — the horizontal map reads (f_x, f_y, n), the
+        vertical one (f_z, |f_h|) — and for a load too far for :meth:`load_hold_sigma1`;
+        any input beyond its range, or a load beyond :attr:`load_limits`, sets the flag."""
+        force_h = self.range.outside_h1(fx, fy)
+        beyond_h = force_h or self.load_far1(load)
+        beyond_v = force_h or self.range.outside_z1(fz)
+        return beyond_h, beyond_v, beyond_h or beyond_v or self.load_outside1(load)
+
+    def extrapolation(self, f_c: np.ndarray, load: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`extrapolation1` for forces (N, 3) and load factors (N,) (None: the forces
+        alone)."""
+        f_c = np.asarray(f_c, float)
+        force_h = self.range.outside_h(f_c)
+        beyond_v = force_h | self.range.outside_z(f_c)
+        if load is None:
+            return force_h, beyond_v, beyond_v
+        beyond_h = force_h | self.load_far(load)
+        return beyond_h, beyond_v, beyond_h | beyond_v | self.load_outside(load)
+
     def outside(self, f_c: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
-        """Extrapolation flags (N,) for forces (N, 3) and load factors (N,)."""
-        out = self.range.outside(f_c)
-        return out if load is None else out | self.load_outside(load)
+        """Extrapolation flags (N,) for forces (N, 3) and load factors (N,) (None: the
+        forces alone)."""
+        return self.extrapolation(f_c, load)[2]
 
     def load_outside1(self, load: float) -> bool:
         """True when a map that reads the load gets one beyond :attr:`load_limits`."""
