@@ -1,5 +1,5 @@
 """Calibrated on the figure eight at 0, 4.2 and 8.5 m/s, flown at 12.1 m/s: the vertical
-polynomial holds its edge value beyond its calibrated force (flagged, σ doubled) instead of
+polynomial holds its edge value beyond its calibrated force (flagged, σ grown) instead of
 extrapolating to tens of m/s, so no valid vertical estimate comes from an extrapolated
 polynomial. And the calibration's own flights are not flagged for their load factor: the
 points' averaging shaves the load's peaks, the flag goes by the ticks flown."""
@@ -94,8 +94,8 @@ def test_the_vertical_model_holds_its_edge_beyond_the_calibrated_force(flights, 
     assert np.abs(err).max() < 5.0
 
 
-def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_doubles_it(flights,
-                                                                               calibrated):
+def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_grows_it(flights,
+                                                                             calibrated):
     vehicle, model = calibrated
     lo, hi = model.load_range
     s = align_log(read_vehicle_log(flights["8.5"] / "flight.csv", vehicle), 50.0)
@@ -105,7 +105,7 @@ def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_doubles_it(
     hold = model.load_hold_sigma(e.force_c, e.load)
     assert held.sum() > 100 and (hold[held] > 0).all() and (hold[e.valid & ~held] == 0).all()
     assert np.median(hold[held]) < np.median(e.sigma_h[held])
-    # flagged by the load alone (the points' range as the limit): flagged, σ not doubled
+    # flagged by the load alone (the points' range as the limit): flagged, σ not grown
     narrow = dataclasses.replace(model, load_flown=None)
     n = WindEstimator(vehicle.estimator_params(), narrow).run_batch(s)
     flagged = (n.flags & int(EstimateFlag.EXTRAPOLATED)) != 0
@@ -131,11 +131,16 @@ def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_doubles_it(
         force_z = e.valid & model.range.outside_z(e.force_c)
         only_z = force_z & ~force_h
         counts.append((force_h.sum(), only_z.sum()))
-        # each map's σ doubles for its own inputs: (f_h, n) horizontal, (f_z, f_h) vertical
-        np.testing.assert_allclose(e.sigma_h[force_h], 2.0 * w.sigma_h[force_h], rtol=1e-12)
+        # each map's σ grows for its own inputs, (f_h, n) horizontal, (f_z, f_h) vertical,
+        # by the distance beyond in calibrated spans
+        gh, gz = model.range.growth_h(e.force_c), model.range.growth_z(e.force_c)
+        assert (gh[force_h] > 1.0).all() and (gz[only_z] > 1.0).all()
+        np.testing.assert_allclose(e.sigma_h[force_h], gh[force_h] * w.sigma_h[force_h],
+                                   rtol=1e-12)
         np.testing.assert_allclose(e.sigma_h[only_z], w.sigma_h[only_z], rtol=1e-12)
         beyond_v = force_h | force_z
-        np.testing.assert_allclose(e.sigma_v[beyond_v], 2.0 * w.sigma_v[beyond_v], rtol=1e-12)
+        np.testing.assert_allclose(e.sigma_v[beyond_v], np.maximum(gh, gz)[beyond_v]
+                                   * w.sigma_v[beyond_v], rtol=1e-12)
         assert (e.flags[beyond_v] & int(EstimateFlag.EXTRAPOLATED)).all()
     assert counts[0][0] > 100 and counts[1][1] > 10
 
@@ -150,3 +155,11 @@ def test_a_load_far_beyond_the_calibrated_span_doubles_sigma(calibrated):
     assert [model.load_far1(x) for x in n] == [False, True, True]
     assert np.allclose(model.load_hold_sigma(f, n),
                        [model.load_hold_sigma1(*f[0], None, x) for x in n], atol=1e-12)
+    grow_h, grow_v, flagged = model.extrapolation(f, n)
+    gh = model.range.growth_h(f)
+    np.testing.assert_allclose(grow_h, [gh[0], max(gh[1], 2.0), max(gh[2], 2.0)])
+    np.testing.assert_allclose(grow_v, np.maximum(gh, model.range.growth_z(f)))
+    assert flagged.all()
+    one = [model.extrapolation1(*f[0], x) for x in n]
+    np.testing.assert_allclose([o[0] for o in one], grow_h, rtol=1e-12)
+    np.testing.assert_allclose([o[1] for o in one], grow_v, rtol=1e-12)

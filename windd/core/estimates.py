@@ -28,17 +28,18 @@ class EstimateFlag(IntFlag):
     INPUT_INVALID = 2
     WARMING_UP = 4
     EXTRAPOLATED = 8
-    """Force or load outside the calibrated range: still reported. Each map's σ is
-    multiplied by :data:`EXTRAPOLATION_SIGMA_FACTOR` where one of its own inputs is beyond
-    the range: σ_h for the horizontal force (and a load far beyond, below), σ_v for the
-    vertical force or the horizontal one (the vertical model reads both); beyond the
-    largest calibrated airspeed the σ tables grow with the airspeed besides. The horizontal
-    range of a time-resolved calibration log is its ticks' forces, not its points' (which
-    average the peaks away). A load beyond
-    the loads the calibration flew does not: the map holds the load at its edge and σ_h
-    carries what that leaves out wherever it holds it
-    (:meth:`~windd.core.wind_model.WindModel.load_hold_sigma`), unless the load is beyond
-    the calibrated loads by more than their own span: then σ doubles too."""
+    """Force or load outside the calibrated range: still reported. Each map's σ grows
+    where one of its own inputs is beyond the range — σ_h for the horizontal force (and a
+    load far beyond, below), σ_v for the vertical force or the horizontal one (the vertical
+    model reads both) — by 1 + the distance beyond in units of the calibrated span (twice
+    the calibrated force: σ doubles; :meth:`~windd.core.wind_model.WindModel.extrapolation1`);
+    beyond the largest calibrated airspeed the σ tables grow with the airspeed besides. The
+    horizontal range of a time-resolved calibration log is its ticks' forces, not its
+    points' (which average the peaks away). A load beyond the loads the calibration flew
+    does not: the map holds the load at its edge and σ_h carries what that leaves out
+    wherever it holds it (:meth:`~windd.core.wind_model.WindModel.load_hold_sigma`),
+    unless the load is beyond the calibrated loads by more than their own span: then σ_h
+    doubles (``LOAD_FAR_SIGMA_FACTOR``)."""
     RESET = 16
     """This tick started the estimator afresh."""
     TILT_LIMIT = 32
@@ -47,12 +48,6 @@ class EstimateFlag(IntFlag):
     """The wind is beyond physical bounds (EstimatorParams.wind_h_max_m_s / wind_v_max_m_s)
     or not finite: never valid."""
 
-
-EXTRAPOLATION_SIGMA_FACTOR = 2.0
-"""σ of an estimate whose map input is outside the calibrated range, in multiples of the
-calibrated σ: the map's tail and the vertical model's held edge value are guesses beyond the
-data (in the tunnel at 9–10 m/s, beyond a sweep's range, the error is 1.3–1.8 times the
-table's σ)."""
 
 INVALIDATING = (EstimateFlag.NO_MODEL | EstimateFlag.INPUT_INVALID | EstimateFlag.WARMING_UP
                 | EstimateFlag.TILT_LIMIT | EstimateFlag.IMPLAUSIBLE)

@@ -40,7 +40,6 @@ import math
 from windd.core import body_frame as bf
 from windd.core import frames
 from windd.core.estimates import (
-    EXTRAPOLATION_SIGMA_FACTOR,
     FRAMES,
     INVALIDATING,
     Estimate,
@@ -308,7 +307,7 @@ class WindEstimator(BatchEstimation):
             wind = (y[0] + v[0], y[1] + v[1], y[2] + v[2])
             air = y
         fc = off.corrected(*force_c)
-        beyond_h, beyond_v, flagged = model.extrapolation1(*fc, load)
+        grow_h, grow_v, flagged = model.extrapolation1(*fc, load)
         if flagged:
             flags |= _EXTRAP
         # "not <=" also catches NaN (an overflowed map or filter)
@@ -329,8 +328,6 @@ class WindEstimator(BatchEstimation):
         if self._lag_on:
             sig_h = math.sqrt(sig_h * sig_h + lag_h)
             sig_v = math.sqrt(sig_v * sig_v + lag_v)
-        if beyond_h:
-            sig_h *= EXTRAPOLATION_SIGMA_FACTOR
-        if beyond_v:
-            sig_v *= EXTRAPOLATION_SIGMA_FACTOR
+        sig_h *= grow_h
+        sig_v *= grow_v
         return Estimate(s.time_us, wind, air, force_c, sig_h, sig_v, EstimateFlag(flags), load)

@@ -20,7 +20,6 @@ from windd.core import body_frame as bf
 from windd.core import frames
 from windd.core.dynamic_filter import scheduled_filter_batch
 from windd.core.estimates import (
-    EXTRAPOLATION_SIGMA_FACTOR,
     INVALIDATING,
     EstimateBatch,
     EstimateFlag,
@@ -224,7 +223,7 @@ class BatchEstimation:
             else:
                 vel = np.asarray(b.vel_n, float)[idx]
                 w, a_rel = y + vel, y
-            beyond_h, beyond_v, ext = model.extrapolation(corr, load)
+            grow_h, grow_v, ext = model.extrapolation(corr, load)
             flags[idx[ext]] |= _EXTRAP
             with np.errstate(invalid="ignore"):
                 implausible = ~((np.hypot(w[:, 0], w[:, 1]) <= p.wind_h_max_m_s)
@@ -245,8 +244,8 @@ class BatchEstimation:
                 sig_v[gi] = np.sqrt(sig_v[gi] ** 2 + lag_v[good])
             out_lag = np.full((n, 2), np.nan)
             out_lag[idx] = np.column_stack([lag_h, lag_v])
-            sig_h[gi] *= np.where(beyond_h[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
-            sig_v[gi] *= np.where(beyond_v[good], EXTRAPOLATION_SIGMA_FACTOR, 1.0)
+            sig_h[gi] *= grow_h[good]
+            sig_v[gi] *= grow_v[good]
         valid = (flags & _BAD) == 0
         return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
                              out_load, None if model is None else out_lag)

@@ -146,6 +146,10 @@ def scaled(table: SigmaTable, factor: float) -> SigmaTable:
 
 SECTORS = 24
 """Direction sectors (15° each) of the horizontal force over which the range is kept."""
+MAX_SIGMA_GROWTH = 10.0
+"""The most σ grows beyond the calibrated range (:meth:`CalibratedRange.growth_h1`): far
+beyond it, or in a direction no calibration force had, the estimate is flagged and σ stays
+finite for the readers of WIND_COV."""
 
 
 @dataclass(frozen=True)
@@ -168,28 +172,70 @@ class CalibratedRange:
         return dataclasses.replace(self, fh_max=tuple(
             max(a, b) for a, b in zip(self.fh_max, fh_max, strict=True)))
 
+    def growth_h1(self, m: float, n: float) -> float:
+        """How much the horizontal force (m, n) makes σ grow: 1 within its sector's limit
+        (and :attr:`margin`), beyond it |f_h| over that limit — 1 + the distance beyond in
+        units of the calibrated span from no force to the limit: σ doubles at twice the
+        calibrated force — at most :data:`MAX_SIGMA_GROWTH`."""
+        mag = math.hypot(m, n)
+        if math.isnan(mag):
+            return 1.0
+        limit = self._limit(m, n) * (1 + self.margin)
+        if not mag > limit:
+            return 1.0
+        return min(mag / limit, MAX_SIGMA_GROWTH) if limit > 0 else MAX_SIGMA_GROWTH
+
+    def growth_z1(self, fz: float) -> float:
+        """How much the vertical force f_z makes σ grow: 1 within the calibrated f_z (and
+        :attr:`margin`), beyond it 1 + the distance beyond in units of the calibrated span,
+        at most :data:`MAX_SIGMA_GROWTH`."""
+        span = self.fz_max - self.fz_min
+        lo, hi = self.fz_min - self.margin * span, self.fz_max + self.margin * span
+        if fz < lo:
+            d = lo - fz
+        elif fz > hi:
+            d = fz - hi
+        else:
+            return 1.0
+        return min(1.0 + d / span, MAX_SIGMA_GROWTH) if span > 0 else MAX_SIGMA_GROWTH
+
     def outside_h1(self, m: float, n: float) -> bool:
         """True when the horizontal force (m, n) lies beyond its sector's limit."""
-        return math.hypot(m, n) > self._limit(m, n) * (1 + self.margin)
+        return self.growth_h1(m, n) > 1.0
 
     def outside_z1(self, fz: float) -> bool:
         """True when the vertical force f_z lies beyond the calibrated f_z."""
-        span = self.fz_max - self.fz_min
-        return fz < self.fz_min - self.margin * span or fz > self.fz_max + self.margin * span
+        return self.growth_z1(fz) > 1.0
 
-    def outside_h(self, f_c: np.ndarray) -> np.ndarray:
-        """:meth:`outside_h1` for forces (N, ≥2)."""
+    def growth_h(self, f_c: np.ndarray) -> np.ndarray:
+        """:meth:`growth_h1` for forces (N, ≥2)."""
         m, n = f_c[:, 0], f_c[:, 1]
         k = _sectors(m, n)
         lim = np.asarray(self.fh_max)
         limit = np.maximum(np.maximum(lim[k - 1], lim[k]), lim[(k + 1) % SECTORS])
-        return np.hypot(m, n) > limit * (1 + self.margin)
+        limit = limit * (1 + self.margin)
+        mag = np.hypot(m, n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(limit > 0, mag / limit, MAX_SIGMA_GROWTH)
+        return np.where(mag > limit, np.minimum(ratio, MAX_SIGMA_GROWTH), 1.0)
+
+    def growth_z(self, f_c: np.ndarray) -> np.ndarray:
+        """:meth:`growth_z1` for forces (N, 3)."""
+        span = self.fz_max - self.fz_min
+        lo, hi = self.fz_min - self.margin * span, self.fz_max + self.margin * span
+        fz = f_c[:, 2]
+        d = np.where(fz < lo, lo - fz, np.where(fz > hi, fz - hi, 0.0))
+        beyond = (fz < lo) | (fz > hi)
+        g = np.minimum(1.0 + d / span, MAX_SIGMA_GROWTH) if span > 0 else MAX_SIGMA_GROWTH
+        return np.where(beyond, g, 1.0)
+
+    def outside_h(self, f_c: np.ndarray) -> np.ndarray:
+        """:meth:`outside_h1` for forces (N, ≥2)."""
+        return self.growth_h(f_c) > 1.0
 
     def outside_z(self, f_c: np.ndarray) -> np.ndarray:
         """:meth:`outside_z1` for forces (N, 3)."""
-        span = self.fz_max - self.fz_min
-        fz = f_c[:, 2]
-        return (fz < self.fz_min - self.margin * span) | (fz > self.fz_max + self.margin * span)
+        return self.growth_z(f_c) > 1.0
 
     def outside(self, f_c: np.ndarray) -> np.ndarray:
         """Extrapolation flags (N,) for heading-frame forces (N, 3)."""
@@ -198,7 +244,8 @@ class CalibratedRange:
 
 def _sectors(m: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Sector index (N,) of atan2(n, m), 0 … :data:`SECTORS` − 1."""
-    return (((np.arctan2(n, m) + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
+    ang = np.nan_to_num(np.arctan2(n, m))   # NaN forces: any sector (never beyond)
+    return (((ang + math.pi) / (2 * math.pi) * SECTORS).astype(int)) % SECTORS
 
 
 def sector_fh_max(f_c: np.ndarray, quantile: float = 1.0) -> tuple[float, ...]:

@@ -43,6 +43,10 @@ SCHEMA_VERSION = 3
 READABLE_SCHEMA_VERSIONS = (1, 2, 3)
 CV_MODES = ("random", "levels", "blocks")
 """How :func:`~windd.core.model_fit.fit_wind_model` cross-validates."""
+LOAD_FAR_SIGMA_FACTOR = 2.0
+"""σ_h's growth for a load beyond the calibrated loads by more than their span, where the
+first-order hold of :meth:`WindModel.load_hold_sigma1` no longer reaches: a guess beyond the
+data, as a force at twice its calibrated range."""
 TPS_CHECK_M_S = 1e-6
 """A stored TPS must agree with its rebuild from the stored centres to this (m/s)."""
 
@@ -186,28 +190,31 @@ class WindModel:
         return out
 
     def extrapolation1(self, fx: float, fy: float, fz: float, load: float
-                       ) -> tuple[bool, bool, bool]:
-        """For one (offset-corrected) force (N) and load factor: whether σ_h doubles, whether
-        σ_v doubles, and whether the estimate is flagged EXTRAPOLATED. Each map's σ doubles
-        for its own inputs beyond the range — the horizontal map reads (f_x, f_y, n), the
-        vertical one (f_z, |f_h|) — and for a load too far for :meth:`load_hold_sigma1`;
-        any input beyond its range, or a load beyond :attr:`load_limits`, sets the flag."""
-        force_h = self.range.outside_h1(fx, fy)
-        beyond_h = force_h or self.load_far1(load)
-        beyond_v = force_h or self.range.outside_z1(fz)
-        return beyond_h, beyond_v, beyond_h or beyond_v or self.load_outside1(load)
+                       ) -> tuple[float, float, bool]:
+        """For one (offset-corrected) force (N) and load factor: how much σ_h and σ_v grow
+        (≥ 1), and whether the estimate is flagged EXTRAPOLATED. Each map's σ grows for its
+        own inputs beyond the range — the horizontal map reads (f_x, f_y, n), the vertical
+        one (f_z, |f_h|) — by the distance beyond in units of the calibrated span
+        (:meth:`~windd.core.uncertainty.CalibratedRange.growth_h1`, ``growth_z1``; σ_v by
+        the larger), and σ_h by :data:`LOAD_FAR_SIGMA_FACTOR` for a load too far for
+        :meth:`load_hold_sigma1`; any input beyond its range, or a load beyond
+        :attr:`load_limits`, sets the flag."""
+        gh = self.range.growth_h1(fx, fy)
+        grow_h = max(gh, LOAD_FAR_SIGMA_FACTOR) if self.load_far1(load) else gh
+        grow_v = max(gh, self.range.growth_z1(fz))
+        return grow_h, grow_v, grow_h > 1.0 or grow_v > 1.0 or self.load_outside1(load)
 
     def extrapolation(self, f_c: np.ndarray, load: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`extrapolation1` for forces (N, 3) and load factors (N,) (None: the forces
         alone)."""
         f_c = np.asarray(f_c, float)
-        force_h = self.range.outside_h(f_c)
-        beyond_v = force_h | self.range.outside_z(f_c)
+        gh = self.range.growth_h(f_c)
+        grow_v = np.maximum(gh, self.range.growth_z(f_c))
         if load is None:
-            return force_h, beyond_v, beyond_v
-        beyond_h = force_h | self.load_far(load)
-        return beyond_h, beyond_v, beyond_h | beyond_v | self.load_outside(load)
+            return gh, grow_v, grow_v > 1.0
+        grow_h = np.where(self.load_far(load), np.maximum(gh, LOAD_FAR_SIGMA_FACTOR), gh)
+        return grow_h, grow_v, (grow_h > 1.0) | (grow_v > 1.0) | self.load_outside(load)
 
     def outside(self, f_c: np.ndarray, load: np.ndarray | None = None) -> np.ndarray:
         """Extrapolation flags (N,) for forces (N, 3) and load factors (N,) (None: the
@@ -225,7 +232,7 @@ class WindModel:
     def load_far1(self, load: float) -> bool:
         """True when a map that reads the load gets one beyond ``load_range`` by more than
         the range's own width: too far for the first-order hold of
-        :meth:`load_hold_sigma1`, σ doubles as for a force beyond the range."""
+        :meth:`load_hold_sigma1`: σ_h grows by :data:`LOAD_FAR_SIGMA_FACTOR`."""
         lo, hi = self.load_range
         return self._load_beyond1(load, 2 * lo - hi, 2 * hi - lo)
 
