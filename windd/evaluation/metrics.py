@@ -8,8 +8,9 @@ coefficient (Jammalamadaka & SenGupta) and as Pearson r of the unwrapped series 
 paper's "r of direction" usually is). Direction is scored only where the true horizontal
 speed is at least ``min_dir_speed_m_s`` (direction is undefined in still air). Vertical:
 RMSE, bias, SD of wind_d. Calibration of σ: ``sigma_cover_1``/``_2``, the share of
-horizontal errors within ±1σ and ±2σ (:func:`horizontal_coverage`: |e_h| ≤ k √2 σ_h, ≈ 68 %
-and 95 % for a σ that means what it says, whatever the error's direction), the share of
+horizontal errors within ±1σ and ±2σ (:func:`horizontal_coverage`: |e_h| ≤ k √2 σ_h; for a
+σ that means what it says 68 % and 95 % when the errors lie along one axis, 63 % and 98 %
+when they take every direction alike), the share of
 per-axis errors inside ±1σ_h and ±2σ_h (``within_1``/``_2``), and the same vertically.
 """
 

@@ -10,7 +10,7 @@ estimates.csv columns: ``time_s`` (s, autopilot time base), ``wind_n, wind_e, wi
 (NED m/s, "towards"), ``speed_h`` (m/s), ``dir_from_deg`` (deg, from, clockwise from
 north), ``sigma_h`` (1-σ per horizontal axis, m/s), ``sigma_v`` (m/s), ``valid`` (0/1),
 ``flags`` (the estimator's EstimateFlag bits: 1 no model, 2 input invalid, 4 warming up,
-8 extrapolated — σ doubled —, 16 reset, 32 tilt limit). Invalid ticks carry NaN.
+8 extrapolated — σ grown —, 16 reset, 32 tilt limit). Invalid ticks carry NaN.
 """
 
 from __future__ import annotations
