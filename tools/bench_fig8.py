@@ -90,11 +90,11 @@ def fly(job: tuple[str, int, str, str, str]) -> str:
 
 
 MOCAP_UNCERTAINTY = ["uncertainty:", "  accel_repeat_m_s2: 0.0", "  level_error_deg: 0.01",
-                     "  level_wander_deg: 0.01"]
-"""What a motion-capture lab's vehicle file says of its force offset: no accelerometer (the
-acceleration comes from the markers' velocity) and an attitude from a rigid marker set,
-whose misalignment with the thrust axis is the same on every flight (the calibration
-learns it) and does not wander."""
+                     "  level_wander_deg: 0.01", "  heading_repeat_deg: 0.01"]
+"""What a motion-capture lab's vehicle file says of its force offset and heading: no
+accelerometer (the acceleration comes from the markers' velocity) and an attitude from a
+rigid marker set, whose misalignment with the thrust axis and heading is the same on every
+flight (the calibration learns it) and does not wander."""
 
 
 def mocap_vehicle(airframe: str, work: Path) -> Path:

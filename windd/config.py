@@ -171,6 +171,13 @@ class UncertaintyConfig:
     enters, as above."""
     level_wander_tau_s: float = field(default=30.0, metadata={"gt": 0, "max": 3600})
     """Its time constant (s)."""
+    heading_repeat_deg: float = field(default=1.0, metadata={"min": 0, "max": 30})
+    """Flight-to-flight repeatability of the heading estimate (deg; default 1.0, a
+    calibrated compass away from steel and power lines — raise it where the compass is
+    disturbed, lower it for a motion-capture or dual-antenna GNSS heading). The map learns
+    its calibration flight's heading error as a direction bias; another flight's airflow is
+    turned by the difference (√2 times this), a cross-flow error of the airspeed times that
+    angle, which σ_h carries."""
 
 
 @dataclass(frozen=True)
@@ -314,6 +321,7 @@ class VehicleConfig:
             offset=self.offset_learning.params(
                 self.force_bias_sd_n, (self.level_sd_n,) * 2, (self.wander_sd_n,) * 2,
                 self.uncertainty.level_wander_tau_s),
+            heading_sd_deg=math.sqrt(2.0) * self.uncertainty.heading_repeat_deg,
             wind_h_max_m_s=self.limits.wind_h_max_m_s,
             wind_v_max_m_s=self.limits.wind_v_max_m_s,
         )

@@ -55,6 +55,13 @@ FORMS_OR_MODEL = (None, *FORMS)
 """Accepted values of EstimatorParams.form (None: the model's own)."""
 
 
+def heading_sigma_per_m_s(heading_sd_deg: float) -> float:
+    """σ_h per horizontal axis (m/s) per m/s of horizontal airspeed that a heading error of
+    SD ``heading_sd_deg`` (deg) gives: the airflow turned by the angle, a cross-flow error
+    |A_h| sin ψ, half of its square per axis."""
+    return math.sin(math.radians(heading_sd_deg)) / math.sqrt(2.0)
+
+
 @dataclass(frozen=True)
 class EstimatorParams:
     """Everything the estimator needs besides the model. Units in the names."""
@@ -79,6 +86,11 @@ class EstimatorParams:
     offset: OffsetParams | None = None
     """The in-flight force-offset filter (:mod:`windd.core.offset`); None = its defaults:
     not learning, the offset's prior SD in σ."""
+    heading_sd_deg: float = 0.0
+    """SD (deg) of this flight's heading error relative to the calibration's: the map learns
+    its calibration flights' heading error as a direction bias, so another flight's airflow
+    turns by the difference, a cross-flow error of airspeed × this angle that no calibration
+    residual holds. σ_h (per axis) adds |A_h| sin(this) / √2."""
     wind_h_max_m_s: float = 40.0
     """Largest plausible horizontal wind speed, m/s (a multirotor does not fly in more); a
     larger estimate is flagged IMPLAUSIBLE, never valid."""
@@ -91,6 +103,8 @@ class EstimatorParams:
             raise ValueError(f"form: expected one of "
                              f"{', '.join(map(str, FORMS_OR_MODEL[1:]))} (or None for the "
                              f"model's own), got {self.form!r}")
+        if not 0.0 <= self.heading_sd_deg <= 90.0:
+            raise ValueError(f"heading_sd_deg must be in [0, 90], got {self.heading_sd_deg!r}")
         if not (self.wind_h_max_m_s > 0 and self.wind_v_max_m_s > 0):
             raise ValueError("wind_h_max_m_s and wind_v_max_m_s must be > 0, got "
                              f"{self.wind_h_max_m_s!r}, {self.wind_v_max_m_s!r}")

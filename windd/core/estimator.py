@@ -47,6 +47,7 @@ from windd.core.estimates import (
     EstimateFlag,
     EstimatorParams,
     ModelMismatchError,
+    heading_sigma_per_m_s,
 )
 from windd.core.estimator_batch import BatchEstimation, map_rows
 from windd.core.lag_sigma import LagSigma
@@ -138,6 +139,7 @@ class WindEstimator(BatchEstimation):
         self._live_bias = bool(model is not None and model.meta.get("sigma_bias") == "live")
         self._sv_3d = bool(model is not None and model.meta.get("sigma_v_by") == "airspeed")
         self._lag_on = bool(model is not None and model.meta.get("sigma_lag"))
+        self._heading_k = heading_sigma_per_m_s(self.params.heading_sd_deg)
 
     def reset(self) -> None:
         """Forget all state; the next usable sample starts afresh (a trim's offset stays)."""
@@ -197,6 +199,8 @@ class WindEstimator(BatchEstimation):
         sig = self._sigma_h.eval1(speed)  # type: ignore[union-attr]
         if self._live_bias:
             sig = math.hypot(sig, self._off.sigma())
+        if self._heading_k:
+            sig = math.hypot(sig, self._heading_k * speed)
         return sig
 
     # -- streaming ---------------------------------------------------------------------

@@ -61,6 +61,7 @@ class BatchEstimation:
     _form: str
     _sigma_h: Any
     _live_bias: bool
+    _heading_k: float
     _sv_3d: bool
     _lag_on: bool
     _lag: Any
@@ -234,6 +235,8 @@ class BatchEstimation:
             wind[gi], air[gi] = w[good], a_rel[good]
             sh = self._sigma_h(speed[good])  # type: ignore[misc]
             sig_h[gi] = np.hypot(sh, bias_sd[good]) if self._live_bias else sh
+            if self._heading_k:
+                sig_h[gi] = np.hypot(sig_h[gi], self._heading_k * speed[good])
             hold = model.load_hold_sigma(corr[good], load[good], self._form)
             sig_h[gi] = np.where(hold > 0.0, np.hypot(sig_h[gi], hold), sig_h[gi])
             sv = model.sigma_v(np.hypot(speed[good], ar_c[good, 2]) if self._sv_3d
