@@ -86,6 +86,19 @@ limits:
   wind_h_max_m_s: 40
   wind_v_max_m_s: 10
 
+uncertainty:
+  # What no calibration learns, for an honest σ (defaults shown). The force offset's
+  # flight-to-flight repeatability: accelerometer (m/s² per axis), thrust curve (share of
+  # hover thrust), the attitude estimate's level (deg) and its wander within a flight.
+  accel_repeat_m_s2: 0.015
+  thrust_repeat: 0.005
+  level_error_deg: 0.2
+  level_wander_deg: 0.15
+  # The heading estimate's repeatability (deg): 1.0 for a calibrated compass away from
+  # steel and power lines; more where it is disturbed, ~0.1 for a dual-antenna GNSS or
+  # motion-capture heading. σ_h grows by the airspeed times √2 this angle.
+  heading_repeat_deg: 1.0
+
 # The calibrated model (from windd calibrate), relative to this file. Without one, windd
 # reports the observer's force but no wind (every estimate invalid, NaN in WIND_COV).
 model: null
