@@ -331,9 +331,12 @@ def fit_baseline_maps(vehicle_path: Path, dirs: list[Path], sel: Selection) -> d
 
 
 def calibrate_windd(vehicle_path: Path, dirs: list[Path], model_path: Path,
-                    extra: tuple[str, ...] = ()) -> Path:
+                    extra: tuple[str, ...] = (), reuse: bool = False) -> Path:
     """``windd calibrate`` (its defaults, plus ``extra`` flags) from the logs and their
-    truth; its output in ``model_path``'s ``.log`` beside it."""
+    truth; its output in ``model_path``'s ``.log`` beside it. ``reuse``: a model already at
+    ``model_path`` is kept (``--reuse-models``)."""
+    if reuse and model_path.exists():
+        return model_path
     args = ["calibrate", "--vehicle", str(vehicle_path)]
     for d in dirs:
         args += ["--log", str(d / "flight.tlog"), "--truth", str(d / "truth.csv")]
@@ -359,10 +362,13 @@ def levels_model_path(model_path: Path) -> Path:
     return model_path.with_name(model_path.stem + "-levels-cv.npz")
 
 
-def calibrate_pattern(vehicle_path: Path, dirs: list[Path], truth: str, model_path: Path
-                      ) -> Path:
+def calibrate_pattern(vehicle_path: Path, dirs: list[Path], truth: str, model_path: Path,
+                      reuse: bool = False) -> Path:
     """``windd calibrate`` from pattern flights with ``truth`` for each ("still" or
-    "unknown-steady[:S]": the simulator's truth.csv is not given to it)."""
+    "unknown-steady[:S]": the simulator's truth.csv is not given to it); ``reuse`` as
+    :func:`calibrate_windd`'s."""
+    if reuse and model_path.exists():
+        return model_path
     logs = [a for d in dirs for a in ("--log", str(d / "flight.tlog"), "--truth", truth)]
     log = model_path.with_suffix(".log")
     rc = _windd_cli(["calibrate", "--vehicle", str(vehicle_path), *logs, "--out",
@@ -912,10 +918,11 @@ def evaluate_job(vehicle_path: Path, scenario: str, d: Path, work: Path,
 
 
 def build_graph(work: Path, airframes: list[str], seeds: list[int], cal: tuple[str, ...],
-                patterns: list[str], scenarios: list[str], quick: bool, sel: Selection
-                ) -> Graph:
+                patterns: list[str], scenarios: list[str], quick: bool, sel: Selection,
+                reuse_models: bool = False) -> Graph:
     """Flights, then calibrations, then evaluations, per airframe and seed (longest first
-    within each stage; a job starts as soon as what it needs is done)."""
+    within each stage; a job starts as soon as what it needs is done). ``reuse_models``:
+    windd's models already in ``work`` are kept, not calibrated again."""
     from windd.sim.scenarios import SCENARIOS
 
     g = Graph()
@@ -943,16 +950,16 @@ def build_graph(work: Path, airframes: list[str], seeds: list[int], cal: tuple[s
             fly_cal = tuple(("fly", af, seed, sc) for sc in cal)
             g.add(("baselines", af, seed), fit_baseline_maps, vpath, dirs, sel, needs=fly_cal,
                   priority=1)
-            g.add(("model", af, seed), calibrate_windd, vpath, dirs, sd / "model.npz",
-                  needs=fly_cal, priority=1)
+            g.add(("model", af, seed), calibrate_windd, vpath, dirs, sd / "model.npz", (),
+                  reuse_models, needs=fly_cal, priority=1)
             g.add(("levels", af, seed), calibrate_windd, vpath, dirs,
-                  levels_model_path(sd / "model.npz"), ("--cv", "levels"), needs=fly_cal,
-                  priority=1)
+                  levels_model_path(sd / "model.npz"), ("--cv", "levels"), reuse_models,
+                  needs=fly_cal, priority=1)
             extra = {}
             for row, (scs, truth, _) in pattern_rows.items():
                 extra[row] = sd / f"model-{pattern_key(row)}.npz"
                 g.add(("pattern", af, seed, row), calibrate_pattern, vpath,
-                      [sd / sc for sc in scs], truth, extra[row],
+                      [sd / sc for sc in scs], truth, extra[row], reuse_models,
                       needs=tuple(("fly", af, seed, sc) for sc in scs), priority=1)
             for sc in scenarios:
                 keys = {"model": ("model", af, seed), "baselines": ("baselines", af, seed)}
@@ -1005,6 +1012,10 @@ def main(argv: list[str] | None = None) -> int:
                          "figure eights, three airframes, 3 seeds unless --seeds)")
     ap.add_argument("--no-fig8", action="store_true",
                     help="skip the figure-eight protocol (its keys: tools/bench_fig8.py)")
+    ap.add_argument("--reuse-models", action="store_true",
+                    help="keep windd's models already in --work instead of calibrating "
+                         "again: for a change that leaves the calibration alone (σ at run "
+                         "time, scoring); stale models otherwise")
     args = ap.parse_args(argv)
     if args.only == "fig8":
         import bench_fig8
@@ -1039,7 +1050,8 @@ def main(argv: list[str] | None = None) -> int:
     skip = args.no_patterns or args.quick  # the patterns are 35-min flights: not in a test
     patterns = sorted({sc for scs, _, _ in PATTERN_ROWS.values() for sc in scs}) if not skip \
         else []
-    graph = build_graph(work, airframes, seeds, cal, patterns, scenarios, args.quick, sel)
+    graph = build_graph(work, airframes, seeds, cal, patterns, scenarios, args.quick, sel,
+                        args.reuse_models)
     results = graph.run(args.jobs)
     slow = sorted(graph.timings.items(), key=lambda kv: kv[1][0] - kv[1][1])[:8]
     print("slowest jobs (wall s): " + ", ".join(f"{'/'.join(map(str, k))} {b - a:.0f}"

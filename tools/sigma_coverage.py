@@ -1,7 +1,8 @@
 """Coverage of windd's reported σ: the share of errors within ±1σ and ±2σ.
 
 One definition for every benchmark in tools/. An honest σ covers about 0.68 of the errors
-at ±1σ and 0.95 at ±2σ.
+at ±1σ and 0.95 at ±2σ vertically; horizontally 0.68 and 0.95 where the errors lie along
+one axis, 0.63 and 0.98 where they take every direction alike.
 
 * Horizontal (:func:`windd.evaluation.metrics.horizontal_coverage`, the one `windd replay`
   reports): σ_h is windd's 1-σ *per axis* (WIND_COV's
