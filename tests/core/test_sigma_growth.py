@@ -17,7 +17,7 @@ def _range(limit: float = 2.0) -> CalibratedRange:
 def test_inside_the_range_and_its_margin_sigma_does_not_grow() -> None:
     r = _range()
     for f in ((0.0, 0.0), (1.0, 1.0), (2.0 * 1.05, 0.0)):
-        assert r.growth_h1(*f) == 1.0 and not r.outside_h1(*f)
+        assert r.growth_h1(*f) == 1.0 and not r.outside_h(np.array([f]))[0]
     assert r.growth_z1(3.0 + 0.05 * 4.0) == 1.0 and r.growth_z1(-1.0) == 1.0
 
 
@@ -26,7 +26,7 @@ def test_beyond_it_sigma_grows_by_the_distance_in_calibrated_spans() -> None:
     edge = 2.0 * 1.05
     assert r.growth_h1(edge * 1.001, 0.0) == pytest.approx(1.001)   # continuous at the edge
     assert r.growth_h1(0.0, -2 * edge) == pytest.approx(2.0)        # twice the force: doubled
-    assert r.outside_h1(0.0, -2 * edge)
+    assert r.outside_h(np.array([[0.0, -2 * edge]]))[0]
     hi = 3.0 + 0.05 * 4.0
     assert r.growth_z1(hi + 4.0) == pytest.approx(2.0)              # one span beyond
     assert r.growth_z1(-1.2 - 2.0) == pytest.approx(1.5)

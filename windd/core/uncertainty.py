@@ -172,6 +172,11 @@ class CalibratedRange:
         return dataclasses.replace(self, fh_max=tuple(
             max(a, b) for a, b in zip(self.fh_max, fh_max, strict=True)))
 
+    def _z_bounds(self) -> tuple[float, float, float]:
+        """The calibrated f_z span and the flag's bounds beyond it (N, :attr:`margin` added)."""
+        span = self.fz_max - self.fz_min
+        return span, self.fz_min - self.margin * span, self.fz_max + self.margin * span
+
     def growth_h1(self, m: float, n: float) -> float:
         """How much the horizontal force (m, n) makes σ grow: 1 within its sector's limit
         (and :attr:`margin`), beyond it |f_h| over that limit — 1 + the distance beyond in
@@ -189,8 +194,7 @@ class CalibratedRange:
         """How much the vertical force f_z makes σ grow: 1 within the calibrated f_z (and
         :attr:`margin`), beyond it 1 + the distance beyond in units of the calibrated span,
         at most :data:`MAX_SIGMA_GROWTH`."""
-        span = self.fz_max - self.fz_min
-        lo, hi = self.fz_min - self.margin * span, self.fz_max + self.margin * span
+        span, lo, hi = self._z_bounds()
         if fz < lo:
             d = lo - fz
         elif fz > hi:
@@ -198,14 +202,6 @@ class CalibratedRange:
         else:
             return 1.0
         return min(1.0 + d / span, MAX_SIGMA_GROWTH) if span > 0 else MAX_SIGMA_GROWTH
-
-    def outside_h1(self, m: float, n: float) -> bool:
-        """True when the horizontal force (m, n) lies beyond its sector's limit."""
-        return self.growth_h1(m, n) > 1.0
-
-    def outside_z1(self, fz: float) -> bool:
-        """True when the vertical force f_z lies beyond the calibrated f_z."""
-        return self.growth_z1(fz) > 1.0
 
     def growth_h(self, f_c: np.ndarray) -> np.ndarray:
         """:meth:`growth_h1` for forces (N, ≥2)."""
@@ -221,8 +217,7 @@ class CalibratedRange:
 
     def growth_z(self, f_c: np.ndarray) -> np.ndarray:
         """:meth:`growth_z1` for forces (N, 3)."""
-        span = self.fz_max - self.fz_min
-        lo, hi = self.fz_min - self.margin * span, self.fz_max + self.margin * span
+        span, lo, hi = self._z_bounds()
         fz = f_c[:, 2]
         d = np.where(fz < lo, lo - fz, np.where(fz > hi, fz - hi, 0.0))
         beyond = (fz < lo) | (fz > hi)
@@ -230,16 +225,12 @@ class CalibratedRange:
         return np.where(beyond, g, 1.0)
 
     def outside_h(self, f_c: np.ndarray) -> np.ndarray:
-        """:meth:`outside_h1` for forces (N, ≥2)."""
+        """True (N,) where the horizontal force (N, ≥2) lies beyond its sector's limit."""
         return self.growth_h(f_c) > 1.0
 
     def outside_z(self, f_c: np.ndarray) -> np.ndarray:
-        """:meth:`outside_z1` for forces (N, 3)."""
+        """True (N,) where the vertical force (N, 3) lies beyond the calibrated f_z."""
         return self.growth_z(f_c) > 1.0
-
-    def outside(self, f_c: np.ndarray) -> np.ndarray:
-        """Extrapolation flags (N,) for heading-frame forces (N, 3)."""
-        return self.outside_h(f_c) | self.outside_z(f_c)
 
 
 def _sectors(m: np.ndarray, n: np.ndarray) -> np.ndarray:
