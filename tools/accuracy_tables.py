@@ -185,6 +185,27 @@ def render_offset(ratio: dict, worst: dict | None, gain: dict, gain_vec: dict, l
     return "\n\n".join(out)
 
 
+def render_ceiling(gain: dict, gain_vec: dict, low: dict, rows: tuple[str, str]) -> str:
+    """The hindsight ceiling of the low-wind gain (tools/offset_ceiling.py): the untrimmed
+    row corrected by the constant offset fitted on the truth (``rows``: ceiling, untrimmed;
+    ``gain``, ``gain_vec``: {scenario: 1 − ceiling / untrimmed}; ``low`` as
+    :func:`render_offset`'s)."""
+    ceiling, untrimmed = rows
+
+    def v(row: str, sc: str, k: str) -> str:
+        x = get(low, row, sc, k)
+        return pfmt(x) if isinstance(x, int | float) else "—"
+
+    body = [[sc, v(untrimmed, sc, "speed_rmse"), v(ceiling, sc, "speed_rmse"), pfmt(gain[sc]),
+             v(untrimmed, sc, "vector_rmse"), v(ceiling, sc, "vector_rmse"),
+             pfmt(gain_vec.get(sc))] for sc in gain]
+    return table("The same ticks corrected by the constant offset fitted on the truth to "
+                 "them, per flight (an upper bound on any offset learning or trim, not a "
+                 "method): RMSE (m/s), gain 1 − hindsight / untrimmed",
+                 ["scenario", "speed untrimmed", "speed hindsight", "gain",
+                  "vector untrimmed", "vector hindsight", "gain"], body or [["—"] * 7])
+
+
 def render_trims(trims: dict) -> str:
     """What each trimmed row's mark gave (``trims``: {row: {scenario: [record per seed]}},
     records as trims.json): kind, accepted, heading turned, offset, or why refused."""

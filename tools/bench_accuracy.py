@@ -38,7 +38,10 @@ and ``offset_learning_noise_floor`` {airframe: [the figures above 1.15 by less t
 standard error of their paired per-seed excess, as the pattern ratios' noise floor]},
 ``offset_learning_gain`` {airframe: {scenario: 1 − learning / untrimmed}} of the speed
 RMSE at true wind ≤ 3 m/s in the outdoor hover and circle (``offset_learning_gain_vector``
-the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py — and
+the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py —,
+``offset_learning_gain_ceiling`` (and ``…_vector``): the same gain of the untrimmed row
+corrected by the constant offset fitted on the truth to those very ticks, an upper bound
+on what any offset learning could give (tools/offset_ceiling.py), and
 ``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
 
 σ coverage (tools/sigma_coverage.py): for windd's rows the share of ticks whose error
@@ -86,6 +89,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import accuracy_tables
+import offset_ceiling
 import offset_figures
 from accuracy_metrics import horizontal_metrics, interp_rows, steady_levels, vertical_rmse
 from sigma_coverage import COVERAGE_KEYS, coverage
@@ -101,12 +105,13 @@ from windd.baselines import (
 )
 from windd.baselines.trim import TrimmedMap, baseline_trim
 from windd.config import VehicleConfig, load_vehicle
+from windd.core.estimator import WindEstimator
 from windd.core.telemetry import SampleBatch, TelemetryLog
 from windd.core.trim import TrimParams
 from windd.evaluation.replay import replay
 from windd.evaluation.trim_replay import TrimMark
 from windd.model_file import load_model
-from windd.pipeline.run import align_log, read_vehicle_log
+from windd.pipeline.run import align_log, log_estimator_params, read_vehicle_log
 from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -581,6 +586,9 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
                 e.wind, f.wind_true, scored(scenario, f, e.wind, e.valid))
         if spec.trim:
             out["trims"][spec.name] = _trim_record(e.trims)
+    if scenario in offset_figures.GAIN_SCENARIOS:
+        out["low_wind"][offset_ceiling.CEILING_ROW] = low_wind_ceiling(
+            vehicle_path, model_path, f, scenario, work)
     params = vehicle.estimator_params()
     for md in maps:
         est = BaselineEstimator(params, map_from_dict(md)).run(f.batch)
@@ -594,6 +602,32 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
             est = BaselineEstimator(params, TrimmedMap(base.map, tuple(trim))).run(f.batch)
             out["rows"][est_name(md) + TRIM] = score(scenario, f, est.wind_n, est.valid)
     return out
+
+
+def low_wind_ceiling(vehicle_path: Path, model_path: Path, f: Flight, scenario: str,
+                     work: Path) -> dict:
+    """:data:`COMPARED_ROW` (untrimmed, no learning) corrected by the hindsight constant
+    offset of its low-wind ticks (tools/offset_ceiling.py): their low-wind metrics and the
+    offset ``b_n`` (N, map frame x, y)."""
+    spec = RowSpec(COMPARED_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0])
+    vehicle = load_vehicle(_variant_vehicle(vehicle_path, spec.form, spec.lag,
+                                            work / "vehicle-ceiling.yaml"))
+    model = load_model(model_path, vehicle.name)
+    if f.log is None:
+        raise ValueError("low_wind_ceiling needs the flight's log (load_flight reads it)")
+    params = log_estimator_params(vehicle, f.log)
+
+    def run(b: np.ndarray) -> np.ndarray:
+        est = WindEstimator(params, model)
+        est.set_offset((float(b[0]), float(b[1]), 0.0), (0.0, 0.0))
+        r = est.run_batch(f.batch)
+        return np.where(r.valid[:, None], r.wind_n, np.nan)
+
+    wind0 = run(np.zeros(2))
+    sel = scored(scenario, f, wind0, np.isfinite(wind0[:, 0]))
+    low = sel & (np.hypot(f.wind_true[:, 0], f.wind_true[:, 1]) <= offset_figures.LOW_WIND_M_S)
+    b, wind = offset_ceiling.hindsight_offset(run, f.wind_true, low)
+    return {**offset_figures.low_wind_metrics(wind, f.wind_true, sel), "b_n": b.tolist()}
 
 
 def est_name(md: dict) -> str:
@@ -872,6 +906,10 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
                    low, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
                offset_learning_gain_vector=offset_figures.learning_gains(
                    low, OFFSET_LEARNING_ROW, COMPARED_ROW, "vector_rmse"),
+               offset_learning_gain_ceiling=offset_figures.learning_gains(
+                   low, offset_ceiling.CEILING_ROW, COMPARED_ROW, "speed_rmse"),
+               offset_learning_gain_ceiling_vector=offset_figures.learning_gains(
+                   low, offset_ceiling.CEILING_ROW, COMPARED_ROW, "vector_rmse"),
                low_wind=low, trims=run.trims)
     return out
 
@@ -897,6 +935,10 @@ def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], ex
                  extra["low_wind"], (OFFSET_LEARNING_ROW, COMPARED_ROW),
                  offset_figures.ALLOWED_RATIO, offset_figures.WANTED_GAIN,
                  offset_figures.LOW_WIND_M_S, extra["offset_learning_noise_floor"]),
+             accuracy_tables.render_ceiling(
+                 extra["offset_learning_gain_ceiling"],
+                 extra["offset_learning_gain_ceiling_vector"], extra["low_wind"],
+                 (offset_ceiling.CEILING_ROW, COMPARED_ROW)),
              accuracy_tables.render_trims(run.trims)]
     return "\n\n".join(parts)
 
@@ -1077,7 +1119,8 @@ def main(argv: list[str] | None = None) -> int:
     first = airframes[0]
     per_af = {k: {af: extras[af][k] for af in airframes} for k in (
         *COVERAGE_KEYS, "offset_learning_ratio", "offset_learning_worst",
-        "offset_learning_noise_floor", "offset_learning_gain", "offset_learning_gain_vector")}
+        "offset_learning_noise_floor", "offset_learning_gain", "offset_learning_gain_vector",
+        "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector")}
     elapsed = time.perf_counter() - started
     print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({

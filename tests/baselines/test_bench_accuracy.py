@@ -42,7 +42,7 @@ def test_quick_run_prints_every_table_and_one_json_line(quick: dict) -> None:
     for title in ("Wind tunnel validation", "Outdoor hover", "Indoor figure-eight",
                   "Indoor fast translation", "Outdoor circle", "extended free flight",
                   "σ coverage, horizontal", "σ coverage, vertical", "Offset learning",
-                  "Trims (per seed)"):
+                  "corrected by the constant offset fitted on the truth", "Trims (per seed)"):
         assert text.count(title) >= len(AIRFRAMES), title
     for row in ("windd scalar TPS", "windd vector TPS", "no lag matching", "windd hybrid TPS",
                 "windd hybrid TPS, offset learning", "windd hybrid TPS, rotation trim",
@@ -173,7 +173,8 @@ def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> Non
     """``offset_learning_ratio`` has every RMSE figure of the flights that start in still air
     (direction in still air excepted), the worst is its largest, and the learning row is
     not the untrimmed one (the vehicle file's ``offset_learning`` took effect);
-    ``offset_learning_gain`` has the outdoor hover and circle."""
+    ``offset_learning_gain`` and its hindsight ceiling have the outdoor hover and circle,
+    and the ceiling's offset does not make the error it was fitted to worse."""
     js = quick["json"]
     ratio = js["offset_learning_ratio"][airframe]
     want = {f"tunnel-validation/{lv}/speed_rmse" for lv in ("0", "1", "5", "9", "10")}
@@ -185,10 +186,15 @@ def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> Non
     worst = js["offset_learning_worst"][airframe]
     assert worst["ratio"] == max(ratio.values()) and ratio[worst["figure"]] == worst["ratio"]
     assert worst["within"] == (worst["ratio"] <= 1.15)
-    for key in ("offset_learning_gain", "offset_learning_gain_vector"):
+    for key in ("offset_learning_gain", "offset_learning_gain_vector",
+                "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector"):
         gain = js[key][airframe]
         assert set(gain) == {"outdoor-hover", "outdoor-circle"}, key
         assert all(g is None or g <= 1.0 for g in gain.values()), (key, gain)
+    # the hindsight offset minimises the very vector error it is scored on, from b = 0
+    ceiling = js["offset_learning_gain_ceiling_vector"][airframe]
+    assert all(g is None or g >= -0.01 for g in ceiling.values()), ceiling
+    assert any(g is not None and g > 0 for g in ceiling.values()), ceiling
     noise = js["offset_learning_noise_floor"][airframe]
     assert all(ratio[k] > 1.15 for k in noise)
     res = js["results_by_airframe"][airframe]
