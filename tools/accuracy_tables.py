@@ -206,6 +206,38 @@ def render_ceiling(gain: dict, gain_vec: dict, low: dict, rows: tuple[str, str])
                   "vector untrimmed", "vector hindsight", "gain"], body or [["—"] * 7])
 
 
+def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
+                    low_wind_m_s: float) -> str:
+    """The outdoor flights again with a poorer IMU (``accel_m_s2``: its per-flight offset SD):
+    RMSE at true wind ≤ ``low_wind_m_s`` of ``rows`` (untrimmed, learning, hindsight
+    ceiling), pooled over the seeds (``low`` as :func:`render_offset`'s), and the gains
+    1 − row / untrimmed."""
+    untrimmed, learning, ceiling = rows
+
+    def x(row: str, sc: str, k: str) -> float | None:
+        v = get(low, row, sc, k)
+        return float(v) if isinstance(v, int | float) else None
+
+    def g(row: str, sc: str, k: str) -> str:
+        a, b = x(row, sc, k), x(untrimmed, sc, k)
+        return pfmt(1.0 - a / b) if a is not None and b else "—"
+
+    body = []
+    for sc in low.get(untrimmed, {}):
+        cells = [sc]
+        for k in ("speed_rmse", "vector_rmse"):
+            cells += [pfmt(x(untrimmed, sc, k)), pfmt(x(learning, sc, k)), g(learning, sc, k),
+                      pfmt(x(ceiling, sc, k)), g(ceiling, sc, k)]
+        body.append([*cells, str(get(low, learning, sc, "n") or 0)])
+    return table(f"The outdoor flights again with a poorer IMU (accelerometer offset "
+                 f"{accel_m_s2 * 1e3 / 9.80665:.1f} mg per flight; the vehicle file says so): "
+                 f"RMSE (m/s) at true wind ≤ {low_wind_m_s:g} m/s untrimmed, learning, "
+                 f"hindsight offset, and gains 1 − row / untrimmed",
+                 ["scenario", "speed untrimmed", "learning", "gain", "hindsight", "gain",
+                  "vector untrimmed", "learning", "gain", "hindsight", "gain", "ticks"],
+                 body or [["—"] * 12])
+
+
 def render_trims(trims: dict) -> str:
     """What each trimmed row's mark gave (``trims``: {row: {scenario: [record per seed]}},
     records as trims.json): kind, accepted, heading turned, offset, or why refused."""

@@ -41,7 +41,9 @@ RMSE at true wind ≤ 3 m/s in the outdoor hover and circle (``offset_learning_g
 the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py —,
 ``offset_learning_gain_ceiling`` (and ``…_vector``): the same gain of the untrimmed row
 corrected by the constant offset fitted on the truth to those very ticks, an upper bound
-on what any offset learning could give (tools/offset_ceiling.py), and
+on what any offset learning could give (tools/offset_ceiling.py),
+``offset_learning_gain_poor_imu`` (``…_vector``, ``…_ceiling``): the same gains on the
+outdoor hover and circle flown again with a poorer IMU (:data:`POOR_IMU`), and
 ``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
 
 σ coverage (tools/sigma_coverage.py): for windd's rows the share of ticks whose error
@@ -194,6 +196,16 @@ than one standard error over the seeds (:func:`pattern_ratios`). The third row a
 flight of the fast legs only (``pattern-steady-wind-fast``, flown with another seed: another
 flight's wind, turbulence and sensor offsets), the remedy ``windd calibrate``'s turbulence
 warning suggests."""
+POOR_IMU = "poor-imu"
+"""The name (flight directory, job keys) of the outdoor flights flown again with a poorer
+IMU: the same scenario, seed and draws, the accelerometer's per-flight offset SD
+:data:`POOR_IMU_ACCEL_M_S2` (windd.sim.vehicle.SimVehicle's ``accel_bias_m_s2``)."""
+POOR_IMU_ACCEL_M_S2 = 0.04
+"""≈ 4 mg per axis: a MEMS accelerometer without thermal calibration, between flights some
+15 K apart (0.2–0.3 mg/K), where the airframes' own 1.2–1.4 mg is a calibrated, warmed-up
+one's. As a force that is 0.26 N on 6.5 kg and 0.10 N on 2.6 kg, within the 0.1–0.3 N
+measured on real airframes; the vehicle file then says so (``uncertainty:
+accel_repeat_m_s2``), as its user would."""
 SIM_SEED_OFFSET = {"pattern-steady-wind-fast": 1000}
 """Scenarios flown with seed + this: a separate flight, not the same draw as the others."""
 
@@ -268,17 +280,21 @@ def _tail(path: Path, n: int = 800) -> str:
 
 
 def simulate(scenario: str, seed: int, out: Path, duration: float | None,
-             airframe: str = "m300") -> Path:
+             airframe: str = "m300", accel_bias_m_s2: float | None = None) -> Path:
     """One offline flight (``windd sim``'s code: :func:`windd.sim.offline.run_offline`)
     into ``out`` (reused when already there; written beside it and renamed, so an
-    interrupted flight is never taken for a finished one)."""
-    from windd.sim.offline import run_offline
+    interrupted flight is never taken for a finished one); ``accel_bias_m_s2`` as
+    :func:`~windd.sim.offline.make_vehicle`'s."""
+    from windd.sim.offline import make_vehicle, run_offline
 
     if (out / "truth.csv").exists() and (out / "flight.tlog").exists():
         return out
     tmp = out.with_name(out.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
-    run_offline(scenario, tmp, seed=seed, airframe=airframe, duration_s=duration)
+    vehicle = (None if accel_bias_m_s2 is None
+               else make_vehicle(scenario, airframe, seed, accel_bias_m_s2=accel_bias_m_s2))
+    run_offline(scenario, tmp, seed=seed, airframe=airframe, duration_s=duration,
+                vehicle=vehicle)
     shutil.rmtree(out, ignore_errors=True)
     tmp.rename(out)
     return out
@@ -630,6 +646,40 @@ def low_wind_ceiling(vehicle_path: Path, model_path: Path, f: Flight, scenario: 
     return {**offset_figures.low_wind_metrics(wind, f.wind_true, sel), "b_n": b.tolist()}
 
 
+def poor_imu_vehicle(vehicle_path: Path, out: Path) -> Path:
+    """``vehicle_path`` stating the poorer IMU's repeatability (:data:`POOR_IMU_ACCEL_M_S2`
+    as ``uncertainty: accel_repeat_m_s2``), written to ``out``."""
+    data = yaml.safe_load(vehicle_path.read_text()) or {}
+    data.setdefault("uncertainty", {})["accel_repeat_m_s2"] = POOR_IMU_ACCEL_M_S2
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
+def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Path,
+                      work: Path) -> dict:
+    """The low-wind figures of one :data:`POOR_IMU` flight: {row: low-wind metrics} for
+    :data:`COMPARED_ROW` (untrimmed), :data:`OFFSET_LEARNING_ROW` and the hindsight ceiling,
+    with the vehicle file of :func:`poor_imu_vehicle` and the airframe's own model."""
+    work.mkdir(parents=True, exist_ok=True)
+    vpath = poor_imu_vehicle(vehicle_path, work / "vehicle-poor-imu.yaml")
+    f = load_flight(load_vehicle(vpath), d)
+    out = {}
+    for spec in (RowSpec(COMPARED_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0]),
+                 RowSpec(OFFSET_LEARNING_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0],
+                         learning=True)):
+        e = windd_estimates(vpath, model_path, f, spec, work)
+        out[spec.name] = offset_figures.low_wind_metrics(
+            e.wind, f.wind_true, scored(scenario, f, e.wind, e.valid))
+    out[offset_ceiling.CEILING_ROW] = low_wind_ceiling(vpath, model_path, f, scenario, work)
+    return out
+
+
+def evaluate_poor_imu_job(vehicle_path: Path, scenario: str, d: Path, work: Path,
+                          model_key: tuple, needs: dict | None = None) -> dict:
+    """:func:`evaluate_poor_imu` once the flight and the model (``model_key``) are done."""
+    return evaluate_poor_imu(vehicle_path, (needs or {})[model_key], scenario, d, work)
+
+
 def est_name(md: dict) -> str:
     return map_from_dict(md).name
 
@@ -821,6 +871,8 @@ class AirframeRun:
     low_wind: list[dict]
     trims: dict
     calibrations: list[dict]
+    poor_imu: list[dict] = dataclasses.field(default_factory=list)
+    """Per seed the :data:`POOR_IMU` flights' low-wind errors ({row: {scenario: …}})."""
 
 
 def summarize(run: AirframeRun, scenarios: list[str], patterns: bool) -> tuple[dict, list[str]]:
@@ -911,6 +963,15 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
                offset_learning_gain_ceiling_vector=offset_figures.learning_gains(
                    low, offset_ceiling.CEILING_ROW, COMPARED_ROW, "vector_rmse"),
                low_wind=low, trims=run.trims)
+    poor = offset_figures.pool(run.poor_imu)
+    out.update(
+        offset_learning_gain_poor_imu=offset_figures.learning_gains(
+            poor, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
+        offset_learning_gain_poor_imu_vector=offset_figures.learning_gains(
+            poor, OFFSET_LEARNING_ROW, COMPARED_ROW, "vector_rmse"),
+        offset_learning_gain_poor_imu_ceiling=offset_figures.learning_gains(
+            poor, offset_ceiling.CEILING_ROW, COMPARED_ROW, "speed_rmse"),
+        low_wind_poor_imu=poor)
     return out
 
 
@@ -939,6 +1000,10 @@ def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], ex
                  extra["offset_learning_gain_ceiling"],
                  extra["offset_learning_gain_ceiling_vector"], extra["low_wind"],
                  (offset_ceiling.CEILING_ROW, COMPARED_ROW)),
+             accuracy_tables.render_poor_imu(
+                 extra["low_wind_poor_imu"], (COMPARED_ROW, OFFSET_LEARNING_ROW,
+                                               offset_ceiling.CEILING_ROW),
+                 POOR_IMU_ACCEL_M_S2, offset_figures.LOW_WIND_M_S),
              accuracy_tables.render_trims(run.trims)]
     return "\n\n".join(parts)
 
@@ -1010,6 +1075,14 @@ def build_graph(work: Path, airframes: list[str], seeds: list[int], cal: tuple[s
                       needs=(("fly", af, seed, sc), *keys.values(), ("levels", af, seed),
                              *(("pattern", af, seed, row) for row in extra)),
                       priority=3 - length(sc) / 1e5)
+            for sc in (s for s in scenarios if s in offset_figures.GAIN_SCENARIOS):
+                g.add(("fly", af, seed, POOR_IMU, sc), simulate, sc, seed,
+                      sd / POOR_IMU / sc, QUICK_DURATION_S.get(sc) if quick else None, af,
+                      POOR_IMU_ACCEL_M_S2, priority=2 - length(sc) / 1e5)
+                g.add(("eval", af, seed, POOR_IMU, sc), evaluate_poor_imu_job, vpath, sc,
+                      sd / POOR_IMU / sc, sd / f"eval-{POOR_IMU}-{sc}", ("model", af, seed),
+                      needs=(("fly", af, seed, POOR_IMU, sc), ("model", af, seed)),
+                      priority=3 - length(sc) / 1e5)
     return g
 
 
@@ -1030,8 +1103,13 @@ def collect(results: dict, airframe: str, seeds: list[int], scenarios: list[str]
                     sink[i].setdefault(row, {})[sc] = v
             for row, t in r["trims"].items():
                 trims.setdefault(row, {}).setdefault(sc, []).append(t)
+    poor: list[dict] = [{} for _ in seeds]
+    for i, seed in enumerate(seeds):
+        for sc in scenarios:
+            for row, v in results.get(("eval", airframe, seed, POOR_IMU, sc), {}).items():
+                poor[i].setdefault(row, {})[sc] = v
     cals = [results[("baselines", airframe, seed)] for seed in seeds]
-    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals)
+    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals, poor)
 
 
 # -- main ----------------------------------------------------------------------------------
@@ -1120,7 +1198,9 @@ def main(argv: list[str] | None = None) -> int:
     per_af = {k: {af: extras[af][k] for af in airframes} for k in (
         *COVERAGE_KEYS, "offset_learning_ratio", "offset_learning_worst",
         "offset_learning_noise_floor", "offset_learning_gain", "offset_learning_gain_vector",
-        "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector")}
+        "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector",
+        "offset_learning_gain_poor_imu", "offset_learning_gain_poor_imu_vector",
+        "offset_learning_gain_poor_imu_ceiling")}
     elapsed = time.perf_counter() - started
     print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({

@@ -42,7 +42,8 @@ def test_quick_run_prints_every_table_and_one_json_line(quick: dict) -> None:
     for title in ("Wind tunnel validation", "Outdoor hover", "Indoor figure-eight",
                   "Indoor fast translation", "Outdoor circle", "extended free flight",
                   "σ coverage, horizontal", "σ coverage, vertical", "Offset learning",
-                  "corrected by the constant offset fitted on the truth", "Trims (per seed)"):
+                  "corrected by the constant offset fitted on the truth",
+                  "again with a poorer IMU", "Trims (per seed)"):
         assert text.count(title) >= len(AIRFRAMES), title
     for row in ("windd scalar TPS", "windd vector TPS", "no lag matching", "windd hybrid TPS",
                 "windd hybrid TPS, offset learning", "windd hybrid TPS, rotation trim",
@@ -191,6 +192,9 @@ def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> Non
         gain = js[key][airframe]
         assert set(gain) == {"outdoor-hover", "outdoor-circle"}, key
         assert all(g is None or g <= 1.0 for g in gain.values()), (key, gain)
+    poor = js["offset_learning_gain_poor_imu"][airframe]
+    assert set(poor) == {"outdoor-hover", "outdoor-circle"}, poor
+    assert all(g is None or g <= 1.0 for g in poor.values()), poor
     # the hindsight offset minimises the very vector error it is scored on, from b = 0
     ceiling = js["offset_learning_gain_ceiling_vector"][airframe]
     assert all(g is None or g >= -0.01 for g in ceiling.values()), ceiling

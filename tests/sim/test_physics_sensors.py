@@ -140,3 +140,21 @@ def test_the_attitude_estimate_takes_part_of_the_accel_offset_as_tilt(monkeypatc
     # nose-up: the body z axis (down) leans forward, north at this heading
     dz = r_est[:, 0, 2].mean() - r_true[:, 0, 2].mean()
     assert dz == pytest.approx(math.sin(k * 0.3), rel=0.05)
+
+
+def test_a_poorer_imu_scales_only_the_per_flight_accelerometer_offset() -> None:
+    """``accel_bias_m_s2`` replaces the turn-on offset's SD: the same draws, so the offset
+    moves by a constant per axis over the whole flight, and every other error stays."""
+    own = SimVehicle("outdoor-hover", "light", seed=3)
+    same = SimVehicle("outdoor-hover", "light", seed=3,
+                      accel_bias_m_s2=own.airframe.sensors.accel_bias)
+    poor = SimVehicle("outdoor-hover", "light", seed=3, accel_bias_m_s2=0.04)
+    assert poor.airframe.sensors.accel_bias == 0.04
+    np.testing.assert_array_equal(same.sensors.slow, own.sensors.slow)
+    d = poor.sensors.slow - own.sensors.slow
+    np.testing.assert_array_equal(d[:, [0, 1, 2, *range(6, 12)]], 0.0)
+    step = d[:, 3:6]
+    np.testing.assert_allclose(step, np.broadcast_to(step[0], step.shape), atol=1e-12)
+    assert np.abs(step[0]).max() > 1e-3
+    with pytest.raises(ValueError, match="accel_bias_m_s2"):
+        SimVehicle("outdoor-hover", "light", seed=3, accel_bias_m_s2=-0.01)

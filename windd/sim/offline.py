@@ -55,12 +55,14 @@ DEFAULT_REQUESTS_HZ: dict[str, float] = {"HIGHRES_IMU": 100.0}
 
 
 def make_vehicle(scenario: str, airframe: str, seed: int, flight: int = 0,
-                 controller: str = DEFAULT_CONTROLLER) -> Any:
-    """The physics helper's SimVehicle for ``scenario`` (imported late: heavy)."""
+                 controller: str = DEFAULT_CONTROLLER,
+                 accel_bias_m_s2: float | None = None) -> Any:
+    """The physics helper's SimVehicle for ``scenario`` (imported late: heavy);
+    ``accel_bias_m_s2`` as SimVehicle's."""
     from windd.sim.vehicle import SimVehicle
 
     return SimVehicle(scenario=scenario, airframe=airframe, seed=seed, flight=flight,
-                      controller=controller)
+                      controller=controller, accel_bias_m_s2=accel_bias_m_s2)
 
 
 def stream_name(name: str, flavour: str) -> str:

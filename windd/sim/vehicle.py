@@ -88,13 +88,16 @@ class SimVehicle:
     def __init__(self, scenario: str = "outdoor-hover", airframe: str = "m300",
                  seed: int = 0, physics_hz: float = 400.0,
                  wind: WindSpec | None = None, *, flight: int = 0,
-                 controller: str = DEFAULT_CONTROLLER) -> None:
+                 controller: str = DEFAULT_CONTROLLER,
+                 accel_bias_m_s2: float | None = None) -> None:
         """``wind`` (optional) replaces the scenario's wind, e.g. to fly a pattern in a
         wind of one's choosing; everything else stays as the scenario defines it.
         ``flight``: the flight index (another flight of the same scenario and seed: other
         wind draws, turbulence and sensor errors); ``controller``: the controller variant
-        (windd.sim.controllers). Every random draw comes from ``key`` = (seed, scenario,
-        flight, controller)."""
+        (windd.sim.controllers); ``accel_bias_m_s2`` (optional, ≥ 0) replaces the
+        airframe's per-flight accelerometer turn-on offset SD (m/s² per axis,
+        SensorSpec.accel_bias): the same vehicle with a poorer or better IMU. Every random
+        draw comes from ``key`` = (seed, scenario, flight, controller)."""
         if scenario not in SCENARIOS:
             raise KeyError(f"unknown scenario {scenario!r}; known: {', '.join(SCENARIOS)}")
         self.scenario: Scenario = SCENARIOS[scenario]
@@ -104,6 +107,11 @@ class SimVehicle:
         self.flight = flight
         self.physics_hz = float(physics_hz)
         self.airframe: Airframe = get_airframe(airframe)
+        if accel_bias_m_s2 is not None:
+            if not accel_bias_m_s2 >= 0:
+                raise ValueError(f"accel_bias_m_s2 must be >= 0, got {accel_bias_m_s2!r}")
+            self.airframe = dataclasses.replace(self.airframe, sensors=dataclasses.replace(
+                self.airframe.sensors, accel_bias=float(accel_bias_m_s2)))
         self.duration_s = self.scenario.duration_s
         self.setup = self.scenario.build(self.key)
         if wind is not None:
