@@ -207,11 +207,13 @@ def render_ceiling(gain: dict, gain_vec: dict, low: dict, rows: tuple[str, str])
 
 
 def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
-                    low_wind_m_s: float) -> str:
+                    low_wind_m_s: float, cover: dict | None = None) -> str:
     """The outdoor flights again with a poorer IMU (``accel_m_s2``: its per-flight offset SD):
     RMSE at true wind ≤ ``low_wind_m_s`` of ``rows`` (untrimmed, learning, hindsight
     ceiling), pooled over the seeds (``low`` as :func:`render_offset`'s), and the gains
-    1 − row / untrimmed."""
+    1 − row / untrimmed; ``cover`` ({"sigma_cover_1", "sigma_cover_2": {scenario: share}})
+    the learning row's σ coverage on those flights, as columns."""
+    cover = cover or {}
     untrimmed, learning, ceiling = rows
 
     def x(row: str, sc: str, k: str) -> float | None:
@@ -228,14 +230,19 @@ def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
         for k in ("speed_rmse", "vector_rmse"):
             cells += [pfmt(x(untrimmed, sc, k)), pfmt(x(learning, sc, k)), g(learning, sc, k),
                       pfmt(x(ceiling, sc, k)), g(ceiling, sc, k)]
-        body.append([*cells, str(get(low, learning, sc, "n") or 0)])
+        c1 = cover.get("sigma_cover_1", {}).get(sc)
+        c2 = cover.get("sigma_cover_2", {}).get(sc)
+        body.append([*cells, str(get(low, learning, sc, "n") or 0),
+                     f"{pfmt(c1)} / {pfmt(c2)}"])
     return table(f"The outdoor flights again with a poorer IMU (accelerometer offset "
                  f"{accel_m_s2 * 1e3 / 9.80665:.1f} mg per flight; the vehicle file says so): "
                  f"RMSE (m/s) at true wind ≤ {low_wind_m_s:g} m/s untrimmed, learning, "
-                 f"hindsight offset, and gains 1 − row / untrimmed",
+                 f"hindsight offset, and gains 1 − row / untrimmed; σ coverage of the "
+                 f"learning row over the whole flight",
                  ["scenario", "speed untrimmed", "learning", "gain", "hindsight", "gain",
-                  "vector untrimmed", "learning", "gain", "hindsight", "gain", "ticks"],
-                 body or [["—"] * 12])
+                  "vector untrimmed", "learning", "gain", "hindsight", "gain", "ticks",
+                  "±1σ / ±2σ"],
+                 body or [["—"] * 13])
 
 
 def render_trims(trims: dict) -> str:

@@ -43,7 +43,8 @@ the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py
 corrected by the constant offset fitted on the truth to those very ticks, an upper bound
 on what any offset learning could give (tools/offset_ceiling.py),
 ``offset_learning_gain_poor_imu`` (``…_vector``, ``…_ceiling``): the same gains on the
-outdoor hover and circle flown again with a poorer IMU (:data:`POOR_IMU`), and
+outdoor hover and circle flown again with a poorer IMU (:data:`POOR_IMU`), with windd's
+σ coverage on them (``sigma_cover_1_poor_imu``, … {airframe: {scenario: share}}), and
 ``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
 
 σ coverage (tools/sigma_coverage.py): for windd's rows the share of ticks whose error
@@ -657,21 +658,24 @@ def poor_imu_vehicle(vehicle_path: Path, out: Path) -> Path:
 
 def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Path,
                       work: Path) -> dict:
-    """The low-wind figures of one :data:`POOR_IMU` flight: {row: low-wind metrics} for
+    """One :data:`POOR_IMU` flight, with the vehicle file of :func:`poor_imu_vehicle` and
+    the airframe's own model: ``{"low_wind": {row: low-wind metrics}}`` for
     :data:`COMPARED_ROW` (untrimmed), :data:`OFFSET_LEARNING_ROW` and the hindsight ceiling,
-    with the vehicle file of :func:`poor_imu_vehicle` and the airframe's own model."""
+    and ``"coverage"``: the σ coverage of :data:`SIGMA_ROW` (windd as shipped)."""
     work.mkdir(parents=True, exist_ok=True)
     vpath = poor_imu_vehicle(vehicle_path, work / "vehicle-poor-imu.yaml")
     f = load_flight(load_vehicle(vpath), d)
-    out = {}
+    low, cov = {}, {}
     for spec in (RowSpec(COMPARED_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0]),
                  RowSpec(OFFSET_LEARNING_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0],
                          learning=True)):
         e = windd_estimates(vpath, model_path, f, spec, work)
-        out[spec.name] = offset_figures.low_wind_metrics(
+        low[spec.name] = offset_figures.low_wind_metrics(
             e.wind, f.wind_true, scored(scenario, f, e.wind, e.valid))
-    out[offset_ceiling.CEILING_ROW] = low_wind_ceiling(vpath, model_path, f, scenario, work)
-    return out
+        if spec.name == SIGMA_ROW:
+            cov = sigma_figures(scenario, f, e)
+    low[offset_ceiling.CEILING_ROW] = low_wind_ceiling(vpath, model_path, f, scenario, work)
+    return {"low_wind": low, "coverage": cov}
 
 
 def evaluate_poor_imu_job(vehicle_path: Path, scenario: str, d: Path, work: Path,
@@ -873,6 +877,8 @@ class AirframeRun:
     calibrations: list[dict]
     poor_imu: list[dict] = dataclasses.field(default_factory=list)
     """Per seed the :data:`POOR_IMU` flights' low-wind errors ({row: {scenario: …}})."""
+    poor_imu_coverage: list[dict] = dataclasses.field(default_factory=list)
+    """Per seed their σ coverage ({:data:`SIGMA_ROW`: {scenario: …}})."""
 
 
 def summarize(run: AirframeRun, scenarios: list[str], patterns: bool) -> tuple[dict, list[str]]:
@@ -972,6 +978,9 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
         offset_learning_gain_poor_imu_ceiling=offset_figures.learning_gains(
             poor, offset_ceiling.CEILING_ROW, COMPARED_ROW, "speed_rmse"),
         low_wind_poor_imu=poor)
+    pcov = aggregate(run.poor_imu_coverage)
+    out.update({f"{k}_poor_imu": {sc: _mean_of(_get(pcov, SIGMA_ROW, sc, k))
+                                  for sc in pcov.get(SIGMA_ROW, {})} for k in COVERAGE_KEYS})
     return out
 
 
@@ -1003,7 +1012,8 @@ def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], ex
              accuracy_tables.render_poor_imu(
                  extra["low_wind_poor_imu"], (COMPARED_ROW, OFFSET_LEARNING_ROW,
                                                offset_ceiling.CEILING_ROW),
-                 POOR_IMU_ACCEL_M_S2, offset_figures.LOW_WIND_M_S),
+                 POOR_IMU_ACCEL_M_S2, offset_figures.LOW_WIND_M_S,
+                 {k: extra[f"{k}_poor_imu"] for k in ("sigma_cover_1", "sigma_cover_2")}),
              accuracy_tables.render_trims(run.trims)]
     return "\n\n".join(parts)
 
@@ -1104,12 +1114,17 @@ def collect(results: dict, airframe: str, seeds: list[int], scenarios: list[str]
             for row, t in r["trims"].items():
                 trims.setdefault(row, {}).setdefault(sc, []).append(t)
     poor: list[dict] = [{} for _ in seeds]
+    poor_cov: list[dict] = [{} for _ in seeds]
     for i, seed in enumerate(seeds):
         for sc in scenarios:
-            for row, v in results.get(("eval", airframe, seed, POOR_IMU, sc), {}).items():
+            r = results.get(("eval", airframe, seed, POOR_IMU, sc))
+            if r is None:
+                continue
+            for row, v in r["low_wind"].items():
                 poor[i].setdefault(row, {})[sc] = v
+            poor_cov[i].setdefault(SIGMA_ROW, {})[sc] = r["coverage"]
     cals = [results[("baselines", airframe, seed)] for seed in seeds]
-    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals, poor)
+    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals, poor, poor_cov)
 
 
 # -- main ----------------------------------------------------------------------------------
@@ -1200,7 +1215,8 @@ def main(argv: list[str] | None = None) -> int:
         "offset_learning_noise_floor", "offset_learning_gain", "offset_learning_gain_vector",
         "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector",
         "offset_learning_gain_poor_imu", "offset_learning_gain_poor_imu_vector",
-        "offset_learning_gain_poor_imu_ceiling")}
+        "offset_learning_gain_poor_imu_ceiling",
+        *(f"{k}_poor_imu" for k in COVERAGE_KEYS))}
     elapsed = time.perf_counter() - started
     print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({

@@ -195,6 +195,12 @@ def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> Non
     poor = js["offset_learning_gain_poor_imu"][airframe]
     assert set(poor) == {"outdoor-hover", "outdoor-circle"}, poor
     assert all(g is None or g <= 1.0 for g in poor.values()), poor
+    for key in ("sigma_cover_1_poor_imu", "sigma_cover_2_poor_imu"):
+        cov = js[key][airframe]
+        assert set(cov) == {"outdoor-hover", "outdoor-circle"}, (key, cov)
+        assert all(0.0 <= c <= 1.0 for c in cov.values()), (key, cov)
+    c = js["sigma_cover_1_poor_imu"][airframe]
+    assert all(c[sc] <= js["sigma_cover_2_poor_imu"][airframe][sc] for sc in c)
     # the hindsight offset minimises the very vector error it is scored on, from b = 0
     ceiling = js["offset_learning_gain_ceiling_vector"][airframe]
     assert all(g is None or g >= -0.01 for g in ceiling.values()), ceiling

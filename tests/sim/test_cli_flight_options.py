@@ -40,3 +40,36 @@ def test_bad_flight_options_are_usage_errors(tmp_path: Path, bad: list[str]) -> 
     with pytest.raises(SystemExit) as exc:
         main(["sim", "indoor-hover", "--out", str(tmp_path), *bad])
     assert exc.value.code == 2
+
+
+def _mean_accel(tlog: Path) -> np.ndarray:
+    from windd.mavlink.dialect import connect
+
+    m = connect(str(tlog))
+    rows = []
+    while (msg := m.recv_match(type="HIGHRES_IMU")) is not None:
+        rows.append((msg.xacc, msg.yacc, msg.zacc))
+    return np.mean(rows, axis=0)
+
+
+def test_accel_repeat_reaches_the_accelerometer(tmp_path: Path, capsys) -> None:
+    """``--accel-repeat-mg`` sets the per-flight accelerometer offset: 0 and 40 mg on the
+    same flight differ in the logged specific force by the offset, the airframe's own (no
+    flag) is neither."""
+    means = {}
+    for tag, extra in (("own", []), ("zero", ["--accel-repeat-mg", "0"]),
+                       ("poor", ["--accel-repeat-mg", "40"])):
+        assert main(["sim", "indoor-hover", "--duration", "3", "--out", str(tmp_path / tag),
+                     *extra]) == 0
+        capsys.readouterr()
+        means[tag] = _mean_accel(tmp_path / tag / "flight.tlog")
+    assert np.abs(means["poor"] - means["zero"]).max() > 0.1  # 40 mg ≈ 0.39 m/s² per axis
+    assert not np.allclose(means["own"], means["zero"], atol=1e-4)
+
+
+@pytest.mark.parametrize("value", ["-1", "nan"])
+def test_a_bad_accel_repeat_is_a_usage_error_naming_the_flag(tmp_path: Path, capsys,
+                                                               value: str) -> None:
+    assert main(["sim", "indoor-hover", "--out", str(tmp_path), "--accel-repeat-mg",
+                 value]) == 2
+    assert "--accel-repeat-mg" in capsys.readouterr().err

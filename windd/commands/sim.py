@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 import threading
 from typing import Any
 
+from windd.sim.airframes import G0
 from windd.sim.faults import FaultConfig
 from windd.sim.streams import FLAVOURS
 
@@ -127,6 +129,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--start", type=float, default=0.0, metavar="S",
                    help="fly the scenario's first S s unserved and unlogged, then start "
                         "(live: the link opens at scenario time S)")
+    p.add_argument("--accel-repeat-mg", type=float, metavar="MG",
+                   help="the accelerometer's per-flight offset SD per axis in mg instead of "
+                        "the airframe's (about 1.2–1.4: a calibrated, warmed-up IMU; 4: one "
+                        "without thermal calibration)")
     p.add_argument("--truth-hz", type=float, default=50.0, help="truth.csv rate (Hz)")
     p.add_argument("--rate", type=_rate, action="append", metavar="NAME=HZ",
                    help="companion's SET_MESSAGE_INTERVAL request at start (repeatable; "
@@ -212,11 +218,17 @@ def run(args: argparse.Namespace) -> int:
     if args.start < 0:
         print("windd sim: --start must be >= 0", file=sys.stderr)
         return EX_USAGE
-    if args.start:
+    accel = args.accel_repeat_mg
+    if accel is not None and not (math.isfinite(accel) and accel >= 0):
+        print(f"windd sim: --accel-repeat-mg must be a number >= 0, got {accel:g}",
+              file=sys.stderr)
+        return EX_USAGE
+    if args.start or accel is not None:
         from windd.sim.offline import make_vehicle
 
         vehicle = make_vehicle(args.scenario, args.airframe, args.seed, args.flight,
-                               args.controller)
+                               args.controller,
+                               None if accel is None else accel * 1e-3 * G0)
         vehicle.advance_to(vehicle.time_us + round(args.start * 1e6))
         common["vehicle"] = vehicle
     try:
