@@ -207,14 +207,18 @@ def render_ceiling(gain: dict, gain_vec: dict, low: dict, rows: tuple[str, str])
 
 
 def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
-                    low_wind_m_s: float, cover: dict | None = None) -> str:
-    """The outdoor flights again with a poorer IMU (``accel_m_s2``: its per-flight offset SD):
-    RMSE at true wind ≤ ``low_wind_m_s`` of ``rows`` (untrimmed, learning, hindsight
+                    low_wind_m_s: float, cover: dict | None = None,
+                    ratio: dict | None = None, noise_floor: Sequence[str] = (),
+                    allowed: float = 1.15) -> str:
+    """Every validation flight again with a poorer IMU (``accel_m_s2``: its per-flight offset
+    SD): RMSE at true wind ≤ ``low_wind_m_s`` of ``rows`` (untrimmed, learning, hindsight
     ceiling), pooled over the seeds (``low`` as :func:`render_offset`'s), and the gains
     1 − row / untrimmed; ``cover`` ({"sigma_cover_1", "sigma_cover_2": {scenario: share}})
-    the learning row's σ coverage on those flights, as columns."""
-    cover = cover or {}
+    the learning row's σ coverage per flight; ``ratio`` ({figure: learning / still-air
+    trimmed}) with ``noise_floor`` as :func:`render_offset`'s."""
     untrimmed, learning, ceiling = rows
+    cover, ratio = cover or {}, ratio or {}
+    mg = accel_m_s2 * 1e3 / 9.80665
 
     def x(row: str, sc: str, k: str) -> float | None:
         v = get(low, row, sc, k)
@@ -230,19 +234,26 @@ def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
         for k in ("speed_rmse", "vector_rmse"):
             cells += [pfmt(x(untrimmed, sc, k)), pfmt(x(learning, sc, k)), g(learning, sc, k),
                       pfmt(x(ceiling, sc, k)), g(ceiling, sc, k)]
-        c1 = cover.get("sigma_cover_1", {}).get(sc)
-        c2 = cover.get("sigma_cover_2", {}).get(sc)
-        body.append([*cells, str(get(low, learning, sc, "n") or 0),
-                     f"{pfmt(c1)} / {pfmt(c2)}"])
-    return table(f"The outdoor flights again with a poorer IMU (accelerometer offset "
-                 f"{accel_m_s2 * 1e3 / 9.80665:.1f} mg per flight; the vehicle file says so): "
-                 f"RMSE (m/s) at true wind ≤ {low_wind_m_s:g} m/s untrimmed, learning, "
-                 f"hindsight offset, and gains 1 − row / untrimmed; σ coverage of the "
-                 f"learning row over the whole flight",
+        body.append([*cells, str(get(low, learning, sc, "n") or 0)])
+    out = [table(f"Every validation flight again with a poorer IMU (accelerometer offset "
+                 f"{mg:.1f} mg per flight; the vehicle file says so): RMSE (m/s) at true "
+                 f"wind ≤ {low_wind_m_s:g} m/s untrimmed, learning, hindsight offset, and "
+                 f"gains 1 − row / untrimmed",
                  ["scenario", "speed untrimmed", "learning", "gain", "hindsight", "gain",
-                  "vector untrimmed", "learning", "gain", "hindsight", "gain", "ticks",
-                  "±1σ / ±2σ"],
-                 body or [["—"] * 13])
+                  "vector untrimmed", "learning", "gain", "hindsight", "gain", "ticks"],
+                 body or [["—"] * 12])]
+    c1, c2 = cover.get("sigma_cover_1", {}), cover.get("sigma_cover_2", {})
+    scs = list(c1)
+    out.append(table(f"With the poorer IMU: σ coverage of {learning} within ±1σ / ±2σ",
+                     ["row", *scs],
+                     [[learning, *(f"{pfmt(c1.get(sc))} / {pfmt(c2.get(sc))}"
+                                   for sc in scs)]]))
+    rb = [[fig, f"{r:.2f}", "yes" if r <= allowed else "noise" if fig in noise_floor
+           else "NO"] for fig, r in ratio.items()]
+    out.append(table(f"With the poorer IMU: offset learning / still-air trim, per figure "
+                     f"(allowed ≤ {allowed:.2f})", ["figure", "ratio", "within"],
+                     rb or [["—", "—", "—"]]))
+    return "\n\n".join(out)
 
 
 def render_trims(trims: dict) -> str:

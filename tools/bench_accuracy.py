@@ -43,8 +43,10 @@ the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py
 corrected by the constant offset fitted on the truth to those very ticks, an upper bound
 on what any offset learning could give (tools/offset_ceiling.py),
 ``offset_learning_gain_poor_imu`` (``…_vector``, ``…_ceiling``): the same gains on the
-outdoor hover and circle flown again with a poorer IMU (:data:`POOR_IMU`), with windd's
-σ coverage on them (``sigma_cover_1_poor_imu``, … {airframe: {scenario: share}}), and
+outdoor hover and circle flown again with a poorer IMU (:data:`POOR_IMU`: every validation
+flight is), with windd's σ coverage on every one (``sigma_cover_1_poor_imu``, …
+{airframe: {scenario: share}}) and ``offset_learning_ratio_poor_imu`` (``…_worst…``,
+``…_noise_floor…``) as above, and
 ``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
 
 σ coverage (tools/sigma_coverage.py): for windd's rows the share of ticks whose error
@@ -659,23 +661,35 @@ def poor_imu_vehicle(vehicle_path: Path, out: Path) -> Path:
 def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Path,
                       work: Path) -> dict:
     """One :data:`POOR_IMU` flight, with the vehicle file of :func:`poor_imu_vehicle` and
-    the airframe's own model: ``{"low_wind": {row: low-wind metrics}}`` for
-    :data:`COMPARED_ROW` (untrimmed), :data:`OFFSET_LEARNING_ROW` and the hindsight ceiling,
-    and ``"coverage"``: the σ coverage of :data:`SIGMA_ROW` (windd as shipped)."""
+    the airframe's own model: ``{"rows": {row: figures}}`` for :data:`COMPARED_ROW`
+    (untrimmed), :data:`OFFSET_LEARNING_ROW` and, on the flights that start in still air,
+    the compared row still-air trimmed; ``"low_wind"`` (the outdoor hover and circle: the
+    first two and the hindsight ceiling), and ``"coverage"``: the σ coverage of
+    :data:`SIGMA_ROW` (windd as shipped)."""
     work.mkdir(parents=True, exist_ok=True)
     vpath = poor_imu_vehicle(vehicle_path, work / "vehicle-poor-imu.yaml")
     f = load_flight(load_vehicle(vpath), d)
-    low, cov = {}, {}
-    for spec in (RowSpec(COMPARED_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0]),
-                 RowSpec(OFFSET_LEARNING_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0],
-                         learning=True)):
-        e = windd_estimates(vpath, model_path, f, spec, work)
-        low[spec.name] = offset_figures.low_wind_metrics(
-            e.wind, f.wind_true, scored(scenario, f, e.wind, e.valid))
+    form = WINDD_ROWS[COMPARED_ROW][0]
+    specs = [RowSpec(COMPARED_ROW, "tunnel", form),
+             RowSpec(OFFSET_LEARNING_ROW, "tunnel", form, learning=True)]
+    window = TRIM_WINDOWS_S.get(scenario)
+    if window is not None:
+        specs.append(RowSpec(COMPARED_ROW + TRIM, "tunnel", form, trim="still-air"))
+    rows, low, cov = {}, {}, {}
+    gain = scenario in offset_figures.GAIN_SCENARIOS
+    for spec in specs:
+        e = windd_estimates(vpath, model_path, f, spec, work,
+                            mark_s(f, window) if spec.trim and window else None)
+        rows[spec.name] = score(scenario, f, e.wind, e.valid)
+        if gain and not spec.trim:
+            low[spec.name] = offset_figures.low_wind_metrics(
+                e.wind, f.wind_true, scored(scenario, f, e.wind, e.valid))
         if spec.name == SIGMA_ROW:
             cov = sigma_figures(scenario, f, e)
-    low[offset_ceiling.CEILING_ROW] = low_wind_ceiling(vpath, model_path, f, scenario, work)
-    return {"low_wind": low, "coverage": cov}
+    if gain:
+        low[offset_ceiling.CEILING_ROW] = low_wind_ceiling(vpath, model_path, f, scenario,
+                                                           work)
+    return {"rows": rows, "low_wind": low, "coverage": cov}
 
 
 def evaluate_poor_imu_job(vehicle_path: Path, scenario: str, d: Path, work: Path,
@@ -879,6 +893,8 @@ class AirframeRun:
     """Per seed the :data:`POOR_IMU` flights' low-wind errors ({row: {scenario: …}})."""
     poor_imu_coverage: list[dict] = dataclasses.field(default_factory=list)
     """Per seed their σ coverage ({:data:`SIGMA_ROW`: {scenario: …}})."""
+    poor_imu_rows: list[dict] = dataclasses.field(default_factory=list)
+    """Per seed their rows' figures ({row: {scenario: …}}), as ``per_seed``."""
 
 
 def summarize(run: AirframeRun, scenarios: list[str], patterns: bool) -> tuple[dict, list[str]]:
@@ -940,22 +956,31 @@ def summarize(run: AirframeRun, scenarios: list[str], patterns: bool) -> tuple[d
     }, lines
 
 
-def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
-    """The issue-15 figures of one airframe: σ coverage of :data:`SIGMA_ROW` and of every
-    windd row, the offset-learning ratios and gains, the low-wind errors behind them."""
-    agg = aggregate(run.per_seed)
-    cov = aggregate(run.coverage)
-    low = offset_figures.pool(run.low_wind)
+def _learning_ratios(per_seed: list[dict], scenarios: list[str]
+                     ) -> tuple[dict[str, float], list[str]]:
+    """Offset learning / still-air trim per figure of the flights that start in still air
+    (:func:`offset_figures.learning_ratios`) and the figures above the allowed ratio by
+    less than one standard error of their paired per-seed excess."""
+    agg = aggregate(per_seed)
     trim_sc = [sc for sc in scenarios if sc in TRIM_WINDOWS_S]
     ratios = offset_figures.learning_ratios(agg.get(OFFSET_LEARNING_ROW, {}),
                                             agg.get(COMPARED_ROW + TRIM, {}), trim_sc,
                                             _leaves, _undefined)
-    out: dict = {k: {sc: _mean_of(_get(cov, SIGMA_ROW, sc, k)) for sc in scenarios}
-                 for k in COVERAGE_KEYS}
     noise = [k for k, r in ratios.items() if r > offset_figures.ALLOWED_RATIO
-             and _excess_within_se(run.per_seed, OFFSET_LEARNING_ROW, COMPARED_ROW + TRIM,
+             and _excess_within_se(per_seed, OFFSET_LEARNING_ROW, COMPARED_ROW + TRIM,
                                    k.split("/")[0], k.split("/")[1:],
                                    offset_figures.ALLOWED_RATIO)]
+    return ratios, noise
+
+
+def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
+    """The issue-15 figures of one airframe: σ coverage of :data:`SIGMA_ROW` and of every
+    windd row, the offset-learning ratios and gains, the low-wind errors behind them."""
+    cov = aggregate(run.coverage)
+    low = offset_figures.pool(run.low_wind)
+    ratios, noise = _learning_ratios(run.per_seed, scenarios)
+    out: dict = {k: {sc: _mean_of(_get(cov, SIGMA_ROW, sc, k)) for sc in scenarios}
+                 for k in COVERAGE_KEYS}
     out.update(sigma_cover_by_row=cov, vertical_by_row=aggregate(run.vertical),
                offset_learning_ratio=ratios,
                offset_learning_worst=offset_figures.worst(ratios),
@@ -970,7 +995,11 @@ def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
                    low, offset_ceiling.CEILING_ROW, COMPARED_ROW, "vector_rmse"),
                low_wind=low, trims=run.trims)
     poor = offset_figures.pool(run.poor_imu)
+    poor_ratios, poor_noise = _learning_ratios(run.poor_imu_rows, scenarios)
     out.update(
+        offset_learning_ratio_poor_imu=poor_ratios,
+        offset_learning_worst_poor_imu=offset_figures.worst(poor_ratios),
+        offset_learning_noise_floor_poor_imu=poor_noise,
         offset_learning_gain_poor_imu=offset_figures.learning_gains(
             poor, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
         offset_learning_gain_poor_imu_vector=offset_figures.learning_gains(
@@ -1013,7 +1042,9 @@ def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], ex
                  extra["low_wind_poor_imu"], (COMPARED_ROW, OFFSET_LEARNING_ROW,
                                                offset_ceiling.CEILING_ROW),
                  POOR_IMU_ACCEL_M_S2, offset_figures.LOW_WIND_M_S,
-                 {k: extra[f"{k}_poor_imu"] for k in ("sigma_cover_1", "sigma_cover_2")}),
+                 {k: extra[f"{k}_poor_imu"] for k in ("sigma_cover_1", "sigma_cover_2")},
+                 extra["offset_learning_ratio_poor_imu"],
+                 extra["offset_learning_noise_floor_poor_imu"], offset_figures.ALLOWED_RATIO),
              accuracy_tables.render_trims(run.trims)]
     return "\n\n".join(parts)
 
@@ -1085,7 +1116,7 @@ def build_graph(work: Path, airframes: list[str], seeds: list[int], cal: tuple[s
                       needs=(("fly", af, seed, sc), *keys.values(), ("levels", af, seed),
                              *(("pattern", af, seed, row) for row in extra)),
                       priority=3 - length(sc) / 1e5)
-            for sc in (s for s in scenarios if s in offset_figures.GAIN_SCENARIOS):
+            for sc in scenarios:
                 g.add(("fly", af, seed, POOR_IMU, sc), simulate, sc, seed,
                       sd / POOR_IMU / sc, QUICK_DURATION_S.get(sc) if quick else None, af,
                       POOR_IMU_ACCEL_M_S2, priority=2 - length(sc) / 1e5)
@@ -1115,16 +1146,19 @@ def collect(results: dict, airframe: str, seeds: list[int], scenarios: list[str]
                 trims.setdefault(row, {}).setdefault(sc, []).append(t)
     poor: list[dict] = [{} for _ in seeds]
     poor_cov: list[dict] = [{} for _ in seeds]
+    poor_rows: list[dict] = [{} for _ in seeds]
     for i, seed in enumerate(seeds):
         for sc in scenarios:
             r = results.get(("eval", airframe, seed, POOR_IMU, sc))
             if r is None:
                 continue
-            for row, v in r["low_wind"].items():
-                poor[i].setdefault(row, {})[sc] = v
+            for part, sink in (("low_wind", poor), ("rows", poor_rows)):
+                for row, v in r[part].items():
+                    sink[i].setdefault(row, {})[sc] = v
             poor_cov[i].setdefault(SIGMA_ROW, {})[sc] = r["coverage"]
     cals = [results[("baselines", airframe, seed)] for seed in seeds]
-    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals, poor, poor_cov)
+    return AirframeRun(airframe, per_seed, cov, vert, low, trims, cals, poor, poor_cov,
+                       poor_rows)
 
 
 # -- main ----------------------------------------------------------------------------------
@@ -1216,7 +1250,8 @@ def main(argv: list[str] | None = None) -> int:
         "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector",
         "offset_learning_gain_poor_imu", "offset_learning_gain_poor_imu_vector",
         "offset_learning_gain_poor_imu_ceiling",
-        *(f"{k}_poor_imu" for k in COVERAGE_KEYS))}
+        *(f"{k}_poor_imu" for k in COVERAGE_KEYS), "offset_learning_ratio_poor_imu",
+        "offset_learning_worst_poor_imu", "offset_learning_noise_floor_poor_imu")}
     elapsed = time.perf_counter() - started
     print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({

@@ -43,7 +43,8 @@ def test_quick_run_prints_every_table_and_one_json_line(quick: dict) -> None:
                   "Indoor fast translation", "Outdoor circle", "extended free flight",
                   "σ coverage, horizontal", "σ coverage, vertical", "Offset learning",
                   "corrected by the constant offset fitted on the truth",
-                  "again with a poorer IMU", "Trims (per seed)"):
+                  "again with a poorer IMU", "With the poorer IMU: offset learning",
+                  "Trims (per seed)"):
         assert text.count(title) >= len(AIRFRAMES), title
     for row in ("windd scalar TPS", "windd vector TPS", "no lag matching", "windd hybrid TPS",
                 "windd hybrid TPS, offset learning", "windd hybrid TPS, rotation trim",
@@ -197,8 +198,9 @@ def test_offset_learning_figures_per_airframe(quick: dict, airframe: str) -> Non
     assert all(g is None or g <= 1.0 for g in poor.values()), poor
     for key in ("sigma_cover_1_poor_imu", "sigma_cover_2_poor_imu"):
         cov = js[key][airframe]
-        assert set(cov) == {"outdoor-hover", "outdoor-circle"}, (key, cov)
+        assert set(cov) == set(js["scenarios"]), (key, cov)
         assert all(0.0 <= c <= 1.0 for c in cov.values()), (key, cov)
+    assert set(js["offset_learning_ratio_poor_imu"][airframe]) == want
     c = js["sigma_cover_1_poor_imu"][airframe]
     assert all(c[sc] <= js["sigma_cover_2_poor_imu"][airframe][sc] for sc in c)
     # the hindsight offset minimises the very vector error it is scored on, from b = 0
