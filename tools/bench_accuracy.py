@@ -200,8 +200,8 @@ flight of the fast legs only (``pattern-steady-wind-fast``, flown with another s
 flight's wind, turbulence and sensor offsets), the remedy ``windd calibrate``'s turbulence
 warning suggests."""
 POOR_IMU = "poor-imu"
-"""The name (flight directory, job keys) of the outdoor flights flown again with a poorer
-IMU: the same scenario, seed and draws, the accelerometer's per-flight offset SD
+"""The name (flight directory, job keys) of the validation flights flown again with a
+poorer IMU: the same scenario, seed and draws, the accelerometer's per-flight offset SD
 :data:`POOR_IMU_ACCEL_M_S2` (windd.sim.vehicle.SimVehicle's ``accel_bias_m_s2``)."""
 POOR_IMU_ACCEL_M_S2 = 0.04
 """≈ 4 mg per axis: a MEMS accelerometer without thermal calibration, between flights some
