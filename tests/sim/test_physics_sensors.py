@@ -156,5 +156,6 @@ def test_a_poorer_imu_scales_only_the_per_flight_accelerometer_offset() -> None:
     step = d[:, 3:6]
     np.testing.assert_allclose(step, np.broadcast_to(step[0], step.shape), atol=1e-12)
     assert np.abs(step[0]).max() > 1e-3
-    with pytest.raises(ValueError, match="accel_bias_m_s2"):
-        SimVehicle("outdoor-hover", "light", seed=3, accel_bias_m_s2=-0.01)
+    for bad in (-0.01, math.nan, math.inf):
+        with pytest.raises(ValueError, match="accel_bias_m_s2"):
+            SimVehicle("outdoor-hover", "light", seed=3, accel_bias_m_s2=bad)

@@ -108,8 +108,9 @@ class SimVehicle:
         self.physics_hz = float(physics_hz)
         self.airframe: Airframe = get_airframe(airframe)
         if accel_bias_m_s2 is not None:
-            if not accel_bias_m_s2 >= 0:
-                raise ValueError(f"accel_bias_m_s2 must be >= 0, got {accel_bias_m_s2!r}")
+            if not (math.isfinite(accel_bias_m_s2) and accel_bias_m_s2 >= 0):
+                raise ValueError(f"accel_bias_m_s2 must be finite and >= 0, got "
+                                 f"{accel_bias_m_s2!r}")
             self.airframe = dataclasses.replace(self.airframe, sensors=dataclasses.replace(
                 self.airframe.sensors, accel_bias=float(accel_bias_m_s2)))
         self.duration_s = self.scenario.duration_s
