@@ -42,11 +42,10 @@ the same of the wind vector; criterion ≥ 0.25) — see tools/offset_figures.py
 ``offset_learning_gain_ceiling`` (and ``…_vector``): the same gain of the untrimmed row
 corrected by the constant offset fitted on the truth to those very ticks, an upper bound
 on what any offset learning could give (tools/offset_ceiling.py),
-``offset_learning_gain_poor_imu`` (``…_vector``, ``…_ceiling``): the same gains on the
-outdoor hover and circle flown again with a poorer IMU (:data:`POOR_IMU`: every validation
-flight is), with windd's σ coverage on every one (``sigma_cover_1_poor_imu``, …
-{airframe: {scenario: share}}) and ``offset_learning_ratio_poor_imu`` (``…_worst…``,
-``…_noise_floor…``) as above, and
+each of these keys + ``_poor_imu`` (``offset_learning_gain_poor_imu``,
+``offset_learning_ratio_poor_imu``, …): the same on every validation flight flown again
+with a poorer IMU (:data:`POOR_IMU`), with windd's σ coverage on them
+(``sigma_cover_1_poor_imu``, … {airframe: {scenario: share}}), and
 ``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
 
 σ coverage (tools/sigma_coverage.py): for windd's rows the share of ticks whose error
@@ -973,40 +972,40 @@ def _learning_ratios(per_seed: list[dict], scenarios: list[str]
     return ratios, noise
 
 
+OFFSET_KEYS = ("offset_learning_ratio", "offset_learning_worst", "offset_learning_noise_floor",
+               "offset_learning_gain", "offset_learning_gain_vector",
+               "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector")
+"""The JSON keys of :func:`_offset_figures` (each + its suffix), {airframe: …} in the JSON."""
+
+
+def _offset_figures(per_seed: list[dict], low_wind: list[dict], scenarios: list[str],
+                    suffix: str = "") -> dict:
+    """The offset rows' figures of one set of flights (``per_seed``: rows' figures,
+    ``low_wind``: low-wind errors, per seed): :data:`OFFSET_KEYS` and ``low_wind``, each
+    name + ``suffix``."""
+    low = offset_figures.pool(low_wind)
+    ratios, noise = _learning_ratios(per_seed, scenarios)
+    figs = {"offset_learning_ratio": ratios,
+            "offset_learning_worst": offset_figures.worst(ratios),
+            "offset_learning_noise_floor": noise, "low_wind": low}
+    for row, name in ((OFFSET_LEARNING_ROW, "offset_learning_gain"),
+                      (offset_ceiling.CEILING_ROW, "offset_learning_gain_ceiling")):
+        figs[name] = offset_figures.learning_gains(low, row, COMPARED_ROW, "speed_rmse")
+        figs[name + "_vector"] = offset_figures.learning_gains(low, row, COMPARED_ROW,
+                                                               "vector_rmse")
+    return {k + suffix: v for k, v in figs.items()}
+
+
 def offset_and_sigma(run: AirframeRun, scenarios: list[str]) -> dict:
     """The issue-15 figures of one airframe: σ coverage of :data:`SIGMA_ROW` and of every
     windd row, the offset-learning ratios and gains, the low-wind errors behind them."""
     cov = aggregate(run.coverage)
-    low = offset_figures.pool(run.low_wind)
-    ratios, noise = _learning_ratios(run.per_seed, scenarios)
     out: dict = {k: {sc: _mean_of(_get(cov, SIGMA_ROW, sc, k)) for sc in scenarios}
                  for k in COVERAGE_KEYS}
     out.update(sigma_cover_by_row=cov, vertical_by_row=aggregate(run.vertical),
-               offset_learning_ratio=ratios,
-               offset_learning_worst=offset_figures.worst(ratios),
-               offset_learning_noise_floor=noise,
-               offset_learning_gain=offset_figures.learning_gains(
-                   low, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
-               offset_learning_gain_vector=offset_figures.learning_gains(
-                   low, OFFSET_LEARNING_ROW, COMPARED_ROW, "vector_rmse"),
-               offset_learning_gain_ceiling=offset_figures.learning_gains(
-                   low, offset_ceiling.CEILING_ROW, COMPARED_ROW, "speed_rmse"),
-               offset_learning_gain_ceiling_vector=offset_figures.learning_gains(
-                   low, offset_ceiling.CEILING_ROW, COMPARED_ROW, "vector_rmse"),
-               low_wind=low, trims=run.trims)
-    poor = offset_figures.pool(run.poor_imu)
-    poor_ratios, poor_noise = _learning_ratios(run.poor_imu_rows, scenarios)
-    out.update(
-        offset_learning_ratio_poor_imu=poor_ratios,
-        offset_learning_worst_poor_imu=offset_figures.worst(poor_ratios),
-        offset_learning_noise_floor_poor_imu=poor_noise,
-        offset_learning_gain_poor_imu=offset_figures.learning_gains(
-            poor, OFFSET_LEARNING_ROW, COMPARED_ROW, "speed_rmse"),
-        offset_learning_gain_poor_imu_vector=offset_figures.learning_gains(
-            poor, OFFSET_LEARNING_ROW, COMPARED_ROW, "vector_rmse"),
-        offset_learning_gain_poor_imu_ceiling=offset_figures.learning_gains(
-            poor, offset_ceiling.CEILING_ROW, COMPARED_ROW, "speed_rmse"),
-        low_wind_poor_imu=poor)
+               trims=run.trims)
+    out.update(_offset_figures(run.per_seed, run.low_wind, scenarios))
+    out.update(_offset_figures(run.poor_imu_rows, run.poor_imu, scenarios, "_poor_imu"))
     pcov = aggregate(run.poor_imu_coverage)
     out.update({f"{k}_poor_imu": {sc: _mean_of(_get(pcov, SIGMA_ROW, sc, k))
                                   for sc in pcov.get(SIGMA_ROW, {})} for k in COVERAGE_KEYS})
@@ -1245,13 +1244,8 @@ def main(argv: list[str] | None = None) -> int:
         print(bench_fig8.render(fig8["results"]))
     first = airframes[0]
     per_af = {k: {af: extras[af][k] for af in airframes} for k in (
-        *COVERAGE_KEYS, "offset_learning_ratio", "offset_learning_worst",
-        "offset_learning_noise_floor", "offset_learning_gain", "offset_learning_gain_vector",
-        "offset_learning_gain_ceiling", "offset_learning_gain_ceiling_vector",
-        "offset_learning_gain_poor_imu", "offset_learning_gain_poor_imu_vector",
-        "offset_learning_gain_poor_imu_ceiling",
-        *(f"{k}_poor_imu" for k in COVERAGE_KEYS), "offset_learning_ratio_poor_imu",
-        "offset_learning_worst_poor_imu", "offset_learning_noise_floor_poor_imu")}
+        *COVERAGE_KEYS, *OFFSET_KEYS,
+        *(f"{k}_poor_imu" for k in (*COVERAGE_KEYS, *OFFSET_KEYS)))}
     elapsed = time.perf_counter() - started
     print(f"\n(ran {elapsed:.0f} s)")
     print(json.dumps(_clean({
