@@ -185,32 +185,49 @@ def render_offset(ratio: dict, worst: dict | None, gain: dict, gain_vec: dict, l
     return "\n\n".join(out)
 
 
-def render_ceiling(gain: dict, gain_vec: dict, low: dict, rows: tuple[str, str]) -> str:
+def low_wind_table(title: str, low: dict, untrimmed: str, rows: Sequence[str]) -> str:
+    """One table of low-wind errors (``low`` as :func:`render_offset`'s): per scenario, for
+    speed and vector RMSE, ``untrimmed``'s, then each of ``rows`` with its gain
+    1 − row / untrimmed, and the ticks of ``untrimmed``."""
+    def x(row: str, sc: str, k: str) -> float | None:
+        v = get(low, row, sc, k)
+        return float(v) if isinstance(v, int | float) and math.isfinite(v) else None
+
+    def g(row: str, sc: str, k: str) -> str:
+        a, b = x(row, sc, k), x(untrimmed, sc, k)
+        return pfmt(1.0 - a / b) if a is not None and b else "—"
+
+    head = ["scenario"]
+    for k in ("speed", "vector"):
+        head += [f"{k} untrimmed", *(c for r in rows for c in (f"{k} {r}", "gain"))]
+    body = []
+    for sc in low.get(untrimmed, {}):
+        cells = [sc]
+        for k in ("speed_rmse", "vector_rmse"):
+            cells.append(pfmt(x(untrimmed, sc, k)))
+            for r in rows:
+                cells += [pfmt(x(r, sc, k)), g(r, sc, k)]
+        body.append([*cells, str(get(low, untrimmed, sc, "n") or 0)])
+    return table(title, [*head, "ticks"], body or [["—"] * (len(head) + 1)])
+
+
+def render_ceiling(low: dict, rows: tuple[str, str]) -> str:
     """The hindsight ceiling of the low-wind gain (tools/offset_ceiling.py): the untrimmed
     row corrected by the constant offset fitted on the truth (``rows``: ceiling, untrimmed;
-    ``gain``, ``gain_vec``: {scenario: 1 − ceiling / untrimmed}; ``low`` as
-    :func:`render_offset`'s)."""
+    ``low`` as :func:`render_offset`'s)."""
     ceiling, untrimmed = rows
-
-    def v(row: str, sc: str, k: str) -> str:
-        x = get(low, row, sc, k)
-        return pfmt(x) if isinstance(x, int | float) else "—"
-
-    body = [[sc, v(untrimmed, sc, "speed_rmse"), v(ceiling, sc, "speed_rmse"), pfmt(gain[sc]),
-             v(untrimmed, sc, "vector_rmse"), v(ceiling, sc, "vector_rmse"),
-             pfmt(gain_vec.get(sc))] for sc in gain]
-    return table("The same ticks corrected by the constant offset fitted on the truth to "
-                 "them, per flight (an upper bound on any offset learning or trim, not a "
-                 "method): RMSE (m/s), gain 1 − hindsight / untrimmed",
-                 ["scenario", "speed untrimmed", "speed hindsight", "gain",
-                  "vector untrimmed", "vector hindsight", "gain"], body or [["—"] * 7])
+    return low_wind_table("The same ticks corrected by the constant offset fitted on the truth "
+                          "to them, per flight (an upper bound on any offset learning or "
+                          "trim, not a method): RMSE (m/s), gain 1 − hindsight / untrimmed",
+                          {"hindsight": low.get(ceiling, {}), untrimmed: low.get(untrimmed, {})},
+                          untrimmed, ["hindsight"])
 
 
-def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
+def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_mg: float,
                     low_wind_m_s: float, cover: dict | None = None,
                     ratio: dict | None = None, noise_floor: Sequence[str] = (),
                     allowed: float = 1.15) -> str:
-    """Every validation flight again with a poorer IMU (``accel_m_s2``: its per-flight offset
+    """Every validation flight again with a poorer IMU (``accel_mg``: its per-flight offset
     SD): RMSE at true wind ≤ ``low_wind_m_s`` of ``rows`` (untrimmed, learning, hindsight
     ceiling), pooled over the seeds (``low`` as :func:`render_offset`'s), and the gains
     1 − row / untrimmed; ``cover`` ({"sigma_cover_1", "sigma_cover_2": {scenario: share}})
@@ -218,30 +235,13 @@ def render_poor_imu(low: dict, rows: tuple[str, str, str], accel_m_s2: float,
     trimmed}) with ``noise_floor`` as :func:`render_offset`'s."""
     untrimmed, learning, ceiling = rows
     cover, ratio = cover or {}, ratio or {}
-    mg = accel_m_s2 * 1e3 / 9.80665
-
-    def x(row: str, sc: str, k: str) -> float | None:
-        v = get(low, row, sc, k)
-        return float(v) if isinstance(v, int | float) else None
-
-    def g(row: str, sc: str, k: str) -> str:
-        a, b = x(row, sc, k), x(untrimmed, sc, k)
-        return pfmt(1.0 - a / b) if a is not None and b else "—"
-
-    body = []
-    for sc in low.get(untrimmed, {}):
-        cells = [sc]
-        for k in ("speed_rmse", "vector_rmse"):
-            cells += [pfmt(x(untrimmed, sc, k)), pfmt(x(learning, sc, k)), g(learning, sc, k),
-                      pfmt(x(ceiling, sc, k)), g(ceiling, sc, k)]
-        body.append([*cells, str(get(low, learning, sc, "n") or 0)])
-    out = [table(f"Every validation flight again with a poorer IMU (accelerometer offset "
-                 f"{mg:.1f} mg per flight; the vehicle file says so): RMSE (m/s) at true "
-                 f"wind ≤ {low_wind_m_s:g} m/s untrimmed, learning, hindsight offset, and "
-                 f"gains 1 − row / untrimmed",
-                 ["scenario", "speed untrimmed", "learning", "gain", "hindsight", "gain",
-                  "vector untrimmed", "learning", "gain", "hindsight", "gain", "ticks"],
-                 body or [["—"] * 12])]
+    short = {untrimmed: low.get(untrimmed, {}), "learning": low.get(learning, {}),
+             "hindsight": low.get(ceiling, {})}
+    out = [low_wind_table(f"Every validation flight again with a poorer IMU (accelerometer "
+                          f"offset {accel_mg:.1f} mg per flight; the vehicle file says so): "
+                          f"RMSE (m/s) at true wind ≤ {low_wind_m_s:g} m/s untrimmed, "
+                          f"learning, hindsight offset, and gains 1 − row / untrimmed",
+                          short, untrimmed, ["learning", "hindsight"])]
     c1, c2 = cover.get("sigma_cover_1", {}), cover.get("sigma_cover_2", {})
     scs = list(c1)
     out.append(table(f"With the poorer IMU: σ coverage of {learning} within ±1σ / ±2σ",

@@ -116,6 +116,7 @@ from windd.evaluation.replay import replay
 from windd.evaluation.trim_replay import TrimMark
 from windd.model_file import load_model
 from windd.pipeline.run import align_log, log_estimator_params, read_vehicle_log
+from windd.sim.airframes import G0
 from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -1033,14 +1034,12 @@ def render_airframe(run: AirframeRun, scenarios: list[str], lines: list[str], ex
                  extra["low_wind"], (OFFSET_LEARNING_ROW, COMPARED_ROW),
                  offset_figures.ALLOWED_RATIO, offset_figures.WANTED_GAIN,
                  offset_figures.LOW_WIND_M_S, extra["offset_learning_noise_floor"]),
-             accuracy_tables.render_ceiling(
-                 extra["offset_learning_gain_ceiling"],
-                 extra["offset_learning_gain_ceiling_vector"], extra["low_wind"],
-                 (offset_ceiling.CEILING_ROW, COMPARED_ROW)),
+             accuracy_tables.render_ceiling(extra["low_wind"],
+                                            (offset_ceiling.CEILING_ROW, COMPARED_ROW)),
              accuracy_tables.render_poor_imu(
                  extra["low_wind_poor_imu"], (COMPARED_ROW, OFFSET_LEARNING_ROW,
                                                offset_ceiling.CEILING_ROW),
-                 POOR_IMU_ACCEL_M_S2, offset_figures.LOW_WIND_M_S,
+                 POOR_IMU_ACCEL_M_S2 * 1e3 / G0, offset_figures.LOW_WIND_M_S,
                  {k: extra[f"{k}_poor_imu"] for k in ("sigma_cover_1", "sigma_cover_2")},
                  extra["offset_learning_ratio_poor_imu"],
                  extra["offset_learning_noise_floor_poor_imu"], offset_figures.ALLOWED_RATIO),
