@@ -80,7 +80,6 @@ import dataclasses
 import json
 import math
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -95,7 +94,30 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import accuracy_tables
 import offset_ceiling
 import offset_figures
-from accuracy_metrics import horizontal_metrics, interp_rows, steady_levels, vertical_rmse
+from accuracy_flights import (
+    AIRFRAMES,
+    CALIBRATION,
+    CALIBRATION_QUICK,
+    POOR_IMU,
+    POOR_IMU_ACCEL_M_S2,
+    QUICK_DURATION_S,
+    ROOT,
+    ROTATION_TRIM_S,
+    SIM_SEED_OFFSET,
+    TRIM_WINDOWS_S,
+    TUNNEL_FROM_DEG,
+    TUNNEL_LEVELS,
+    VALIDATION,
+    VEHICLES,
+    Flight,
+    airframe_dir,
+    load_flight,
+    mark_s,
+    marks_s,
+    poor_imu_vehicle,
+    simulate,
+)
+from accuracy_metrics import horizontal_metrics, steady_levels, vertical_rmse
 from sigma_coverage import COVERAGE_KEYS, coverage
 from task_graph import Graph
 
@@ -108,46 +130,15 @@ from windd.baselines import (
     training_set,
 )
 from windd.baselines.trim import TrimmedMap, baseline_trim
-from windd.config import VehicleConfig, load_vehicle
+from windd.config import load_vehicle
 from windd.core.estimator import WindEstimator
-from windd.core.telemetry import SampleBatch, TelemetryLog
-from windd.core.trim import TrimParams
 from windd.evaluation.replay import replay
 from windd.evaluation.trim_replay import TrimMark
 from windd.model_file import load_model
-from windd.pipeline.run import align_log, log_estimator_params, read_vehicle_log
+from windd.pipeline.run import log_estimator_params
 from windd.sim.airframes import G0
-from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S
 
-ROOT = Path(__file__).resolve().parents[1]
-AIRFRAMES = ("m300", "light")
-"""The simulator's airframes the benchmark flies, in this order (``--airframes``)."""
-VEHICLES = {af: ROOT / "configs" / "vehicles" / f"sim-{af}.yaml" for af in AIRFRAMES}
-"""Each airframe's vehicle file: what windd is told of it."""
-VEHICLE = VEHICLES["m300"]
-CALIBRATION = ("tunnel-sweep", "vertical-sweep")
-CALIBRATION_QUICK = ("tunnel-sweep-short", "vertical-sweep")
-VALIDATION = ("tunnel-validation", "outdoor-hover", "indoor-figure8", "indoor-translation",
-              "outdoor-circle", "outdoor-free")
-QUICK_DURATION_S = {"outdoor-hover": 120.0, "outdoor-circle": 90.0, "outdoor-free": 120.0}
-TUNNEL_LEVELS = (0.0, 1.0, 5.0, 9.0, 10.0)
-TUNNEL_FROM_DEG = 180.0  # the tunnel blows towards north: from the south
 SKIP_S = 5.0             # estimates in the first seconds of a log are not scored
-TRIM_WINDOWS_S = {"tunnel-validation": (3.0, 19.0), "indoor-figure8": (3.0, 19.0),
-                  "indoor-translation": (3.0, 19.0)}
-"""Validation flights that begin with a still-air hover (the tunnel off; indoors: the
-simulator's TAKEOFF_HOVER_S) and the mark of it (s of scenario time: after the log's first
-tick) the still-air-trimmed rows use: ``windd replay --bias-trim`` for windd,
-:mod:`windd.baselines.trim` for the baselines — the same information for every method. It
-turns less than 360° (the opening turn is under way), so windd measures it as a still-air
-trim."""
-ROTATION_TRIM_S = {sc: (ROTATION_HOVER_S - TrimParams().settle_s - 1.0, ROTATION_END_S)
-                   for sc in VALIDATION}
-"""The rotation trim's mark on every validation flight (s of scenario time): the hover
-before the opening 360° turn and the turn. windd's trim discards the first
-``TrimParams.settle_s`` of a mark, so the mark starts that long (and 1 s more) before the
-turn, and the turn lies whole in what is kept; it ends with the turn (the free flight moves
-off at once, and a trim refuses ground speed)."""
 TRIM_SETTLE_S = 5.0
 """Every row of a flight, trimmed or not, is scored from this long after the end of the
 last mark on it (the same ticks for all; the filters have forgotten the switch)."""
@@ -199,29 +190,11 @@ than one standard error over the seeds (:func:`pattern_ratios`). The third row a
 flight of the fast legs only (``pattern-steady-wind-fast``, flown with another seed: another
 flight's wind, turbulence and sensor offsets), the remedy ``windd calibrate``'s turbulence
 warning suggests."""
-POOR_IMU = "poor-imu"
-"""The name (flight directory, job keys) of the validation flights flown again with a
-poorer IMU: the same scenario, seed and draws, the accelerometer's per-flight offset SD
-:data:`POOR_IMU_ACCEL_M_S2` (windd.sim.vehicle.SimVehicle's ``accel_bias_m_s2``)."""
-POOR_IMU_ACCEL_M_S2 = 0.04
-"""≈ 4 mg per axis: a MEMS accelerometer without thermal calibration, between flights some
-15 K apart (0.2–0.3 mg/K), where the airframes' own 1.2–1.4 mg is a calibrated, warmed-up
-one's. As a force that is 0.26 N on 6.5 kg and 0.10 N on 2.6 kg, within the 0.1–0.3 N
-measured on real airframes; the vehicle file then says so (``uncertainty:
-accel_repeat_m_s2``), as its user would."""
-SIM_SEED_OFFSET = {"pattern-steady-wind-fast": 1000}
-"""Scenarios flown with seed + this: a separate flight, not the same draw as the others."""
 
 
 def pattern_key(row: str) -> str:
     """The name of a pattern row's model (``model-KEY.npz``, trim work ``trim-KEY``)."""
     return "+".join(PATTERN_ROWS[row][0])
-
-
-def airframe_dir(work: Path, airframe: str) -> Path:
-    """An airframe's part of the work directory: the M300's is the directory itself (as
-    tools/pattern_turbulence.py reads it), the others' a subdirectory by name."""
-    return work if airframe == "m300" else work / airframe
 
 
 PAPER = {
@@ -280,64 +253,6 @@ def _windd_cli(args: list[str], log_path: Path) -> int:
 
 def _tail(path: Path, n: int = 800) -> str:
     return path.read_text(errors="replace")[-n:] if path.exists() else ""
-
-
-def simulate(scenario: str, seed: int, out: Path, duration: float | None,
-             airframe: str = "m300", accel_bias_m_s2: float | None = None) -> Path:
-    """One offline flight (``windd sim``'s code: :func:`windd.sim.offline.run_offline`)
-    into ``out`` (reused when already there; written beside it and renamed, so an
-    interrupted flight is never taken for a finished one); ``accel_bias_m_s2`` as
-    :func:`~windd.sim.offline.make_vehicle`'s."""
-    from windd.sim.offline import make_vehicle, run_offline
-
-    if (out / "truth.csv").exists() and (out / "flight.tlog").exists():
-        return out
-    tmp = out.with_name(out.name + ".partial")
-    shutil.rmtree(tmp, ignore_errors=True)
-    vehicle = (None if accel_bias_m_s2 is None
-               else make_vehicle(scenario, airframe, seed, accel_bias_m_s2=accel_bias_m_s2))
-    run_offline(scenario, tmp, seed=seed, airframe=airframe, duration_s=duration,
-                vehicle=vehicle)
-    shutil.rmtree(out, ignore_errors=True)
-    tmp.rename(out)
-    return out
-
-
-# -- inputs --------------------------------------------------------------------------------
-@dataclasses.dataclass
-class Flight:
-    """One simulated log, aligned, with its truth on the ticks (NED m/s) and the log as
-    read (for windd's replay)."""
-
-    batch: SampleBatch
-    t_s: np.ndarray
-    wind_true: np.ndarray
-    anemometer: np.ndarray | None  # (M, 3): time_s, wind_n, wind_e
-    log: TelemetryLog | None = None
-
-
-def read_csv_table(path: Path) -> tuple[list[str], np.ndarray]:
-    """A simulator CSV (truth.csv, anemometer.csv): the header's column names and the rows
-    as an (M, columns) float array."""
-    with path.open() as fh:
-        head = fh.readline().strip().split(",")
-    return head, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-
-
-def load_flight(vehicle: VehicleConfig, d: Path) -> Flight:
-    """The flight in ``d`` read as ``windd replay`` reads it (the vehicle's thrust source,
-    its tick rate), with the true wind at the vehicle on the ticks."""
-    log = read_vehicle_log(d / "flight.tlog", vehicle)
-    batch = align_log(log, vehicle.filter.rate_hz)
-    head, tr = read_csv_table(d / "truth.csv")
-    t_s = np.asarray(batch.time_us) / 1e6
-    cols = [head.index(c) for c in ("wind_n", "wind_e", "wind_d")]
-    wind = interp_rows(tr[:, 0], tr[:, cols], t_s)
-    anemo = None
-    if (d / "anemometer.csv").exists():
-        ah, an = read_csv_table(d / "anemometer.csv")
-        anemo = an[:, [0, ah.index("wind_n"), ah.index("wind_e")]]
-    return Flight(batch, t_s, wind, anemo, log)
 
 
 # -- calibration ---------------------------------------------------------------------------
@@ -467,13 +382,6 @@ class Estimates:
     trims: list[dict]
 
 
-def mark_s(f: Flight, window: tuple[float, float]) -> tuple[float, float]:
-    """A mark in scenario time → the log's time base (s): the log's first tick is at
-    scenario time 0."""
-    t0 = float(f.t_s[0])
-    return t0 + window[0], t0 + window[1]
-
-
 def windd_estimates(vehicle_path: Path, model_path: Path, f: Flight, spec: RowSpec,
                     work: Path, mark: tuple[float, float] | None = None) -> Estimates:
     """One windd row on the flight: ``windd replay``'s function with the row's vehicle
@@ -495,11 +403,6 @@ def windd_estimates(vehicle_path: Path, model_path: Path, f: Flight, spec: RowSp
     return Estimates(np.where(same[:, None], e.wind_n[i], np.nan), e.valid[i] & same,
                      np.where(same, e.sigma_h[i], np.nan), np.where(same, e.sigma_v[i], np.nan),
                      list(res.trims))
-
-
-def marks_s(scenario: str) -> list[tuple[float, float]]:
-    """The trim marks used on a flight of ``scenario`` (s of scenario time)."""
-    return [w for w in (TRIM_WINDOWS_S.get(scenario), ROTATION_TRIM_S.get(scenario)) if w]
 
 
 def score_from_s(scenario: str) -> float:
@@ -649,15 +552,6 @@ def low_wind_ceiling(vehicle_path: Path, model_path: Path, f: Flight, scenario: 
     return {**offset_figures.low_wind_metrics(wind, f.wind_true, sel), "b_n": b.tolist()}
 
 
-def poor_imu_vehicle(vehicle_path: Path, out: Path) -> Path:
-    """``vehicle_path`` stating the poorer IMU's repeatability (:data:`POOR_IMU_ACCEL_M_S2`
-    as ``uncertainty: accel_repeat_m_s2``), written to ``out``."""
-    data = yaml.safe_load(vehicle_path.read_text()) or {}
-    data.setdefault("uncertainty", {})["accel_repeat_m_s2"] = POOR_IMU_ACCEL_M_S2
-    out.write_text(yaml.safe_dump(data, sort_keys=False))
-    return out
-
-
 def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Path,
                       work: Path) -> dict:
     """One :data:`POOR_IMU` flight, with the vehicle file of :func:`poor_imu_vehicle` and
@@ -730,7 +624,6 @@ def aggregate(per_seed: list[dict]) -> dict:
             node = node.setdefault(part, {})
         node[k[-1]] = [mean, sd]
     return out
-
 
 
 def _get(agg: dict, *keys: str) -> list[float] | None:
@@ -871,8 +764,6 @@ def losses_beyond_noise(per_seed: list[dict], beats: dict, row: str) -> list[str
             if not ok and not _excess_within_se(per_seed, row, b, sc, path, 1.0):
                 out.append(f"{key} vs {b}")
     return sorted(out)
-
-
 
 
 # -- one airframe's report -----------------------------------------------------------------

@@ -43,16 +43,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_accuracy import (
+from accuracy_flights import (
     SIM_SEED_OFFSET,
     TRIM_WINDOWS_S,
     TUNNEL_LEVELS,
     VEHICLE,
     load_flight,
     read_csv_table,
-    score,
     simulate,
 )
+from bench_accuracy import score
 
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.calib.unknown_wind import LEVEL_M_S

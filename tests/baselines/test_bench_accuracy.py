@@ -386,12 +386,12 @@ def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_stil
 def test_every_trim_window_lies_in_the_flights_still_air_start() -> None:
     """The trimmed rows' marks are still-air hovers in the simulated flights: no mean wind
     and no commanded motion from the start to the mark's end."""
-    import bench_accuracy as ba
+    import accuracy_flights as fl
 
     from windd.sim.scenarios import SCENARIOS
 
-    for sc, (a, z) in ba.TRIM_WINDOWS_S.items():
-        assert sc in ba.VALIDATION and 0 < a < z
+    for sc, (a, z) in fl.TRIM_WINDOWS_S.items():
+        assert sc in fl.VALIDATION and 0 < a < z
         setup = SCENARIOS[sc].build(0)
         w = setup.wind
         for t in np.linspace(0.0, z, 40):
