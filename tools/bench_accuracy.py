@@ -109,7 +109,6 @@ from accuracy_flights import (
     ROTATION_TRIM_S,
     SIM_SEED_OFFSET,
     TRIM_WINDOWS_S,
-    TUNNEL_FROM_DEG,
     TUNNEL_LEVELS,
     VALIDATION,
     VEHICLES,
@@ -117,11 +116,9 @@ from accuracy_flights import (
     airframe_dir,
     load_flight,
     mark_s,
-    marks_s,
     poor_imu_vehicle,
     simulate,
 )
-from accuracy_metrics import horizontal_metrics, steady_levels, vertical_rmse
 from accuracy_rows import (
     COMPARED_ROW,
     LEVELS_CV_ROW,
@@ -132,14 +129,14 @@ from accuracy_rows import (
     SIGMA_ROW,
     TRIM,
     WINDD_ROWS,
-    Estimates,
     RowSpec,
     pattern_key,
     variant_vehicle,
     windd_estimates,
     windd_rows,
 )
-from sigma_coverage import COVERAGE_KEYS, coverage
+from accuracy_scoring import score, scored, sigma_figures, vertical_figures
+from sigma_coverage import COVERAGE_KEYS
 from task_graph import Graph
 
 from windd.baselines import BaselineEstimator, Selection, map_from_dict
@@ -149,12 +146,6 @@ from windd.core.estimator import WindEstimator
 from windd.model_file import load_model
 from windd.pipeline.run import log_estimator_params
 from windd.sim.airframes import G0
-
-SKIP_S = 5.0             # estimates in the first seconds of a log are not scored
-TRIM_SETTLE_S = 5.0
-"""Every row of a flight, trimmed or not, is scored from this long after the end of the
-last mark on it (the same ticks for all; the filters have forgotten the switch)."""
-
 
 PAPER = {
     "tunnel-validation": {
@@ -194,76 +185,6 @@ PAPER = {
                              (0.37, 7.1)],
     },
 }
-
-
-def score_from_s(scenario: str) -> float:
-    """Seconds after a flight's first tick from which every row is scored: after the last
-    trim mark on it and :data:`TRIM_SETTLE_S` (or :data:`SKIP_S` without marks)."""
-    ends = [w[1] for w in marks_s(scenario)]
-    return max(ends) + TRIM_SETTLE_S if ends else SKIP_S
-
-
-def scored(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """The ticks (N,) a row is scored on: valid, finite, from :func:`score_from_s`."""
-    return (np.asarray(valid, bool) & np.isfinite(wind[:, :2]).all(axis=1)
-            & (f.t_s >= f.t_s[0] + score_from_s(scenario)))
-
-
-def tunnel_levels(f: Flight) -> dict[float, np.ndarray]:
-    """Per tunnel level (m/s), the ticks where the true speed has held it for 8 s."""
-    speed = np.hypot(f.wind_true[:, 0], f.wind_true[:, 1])
-    return steady_levels(f.t_s, speed, TUNNEL_LEVELS, settle_s=8.0)
-
-
-def score(scenario: str, f: Flight, wind: np.ndarray, valid: np.ndarray) -> dict:
-    """The paper's figures for one scenario and method."""
-    sel = scored(scenario, f, wind, valid)
-    res: dict = {}
-    if scenario == "tunnel-validation":
-        for v, mask in tunnel_levels(f).items():
-            m = mask & sel
-            h = horizontal_metrics(wind[m], f.wind_true[m], TUNNEL_FROM_DEG)
-            res[f"{v:g}"] = {"speed_rmse": h["speed_rmse"], "dir_rmse": h["dir_rmse"]}
-        return res
-    if scenario.startswith("indoor"):
-        zero = np.zeros((int(sel.sum()), 3))
-        h = horizontal_metrics(wind[sel], zero, 0.0)
-        return {"speed_rmse": h["speed_rmse"], "dir_rmse": h["dir_rmse"],
-                "vert_rmse": vertical_rmse(wind[sel, 2], f.wind_true[sel, 2])}
-    res["vehicle"] = horizontal_metrics(wind[sel], f.wind_true[sel])
-    if f.anemometer is not None:
-        a = f.anemometer
-        ok = (a[:, 0] >= f.t_s[sel][0]) & (a[:, 0] <= f.t_s[sel][-1]) if sel.any() else a[:, 0] < 0
-        idx = np.clip(np.searchsorted(f.t_s, a[ok, 0]), 0, len(f.t_s) - 1)
-        good = sel[idx]
-        res["anemometer"] = horizontal_metrics(wind[idx[good]], a[ok][good, 1:3])
-    return res
-
-
-def vehicle_ticks(scenario: str, f: Flight, e: Estimates) -> np.ndarray:
-    """The ticks (N,) a row's σ coverage and vertical error are taken on: the scored ones
-    (:func:`scored`); in the tunnel only those of its steady levels."""
-    sel = scored(scenario, f, e.wind, e.valid)
-    if scenario == "tunnel-validation":
-        sel &= np.logical_or.reduce(list(tunnel_levels(f).values()))
-    return sel
-
-
-def sigma_figures(scenario: str, f: Flight, e: Estimates) -> dict:
-    """σ coverage of one windd row (tools/sigma_coverage.py) against the wind at the
-    vehicle, on :func:`vehicle_ticks`."""
-    return coverage(e.wind, f.wind_true, e.sigma_h, e.sigma_v, vehicle_ticks(scenario, f, e))
-
-
-def vertical_figures(scenario: str, f: Flight, e: Estimates) -> dict:
-    """RMSE and mean of one windd row's vertical error against the wind at the vehicle
-    (m/s, NED: > 0 is the estimate too far downward), on :func:`vehicle_ticks`."""
-    sel = vehicle_ticks(scenario, f, e)
-    ez = e.wind[sel, 2] - f.wind_true[sel, 2]
-    ez = ez[np.isfinite(ez)]
-    if not len(ez):
-        return {"vert_rmse": math.nan, "vert_bias": math.nan}
-    return {"vert_rmse": float(np.sqrt(np.mean(ez**2))), "vert_bias": float(ez.mean())}
 
 
 def _trim_record(trims: list[dict]) -> dict | None:

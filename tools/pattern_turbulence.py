@@ -52,7 +52,7 @@ from accuracy_flights import (
     read_csv_table,
     simulate,
 )
-from bench_accuracy import score
+from accuracy_scoring import score
 
 from windd.calib.calibrate import CalibrationOptions, calibrate
 from windd.calib.unknown_wind import LEVEL_M_S

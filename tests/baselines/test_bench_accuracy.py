@@ -281,16 +281,17 @@ def test_rotation_trim_mark_holds_the_whole_opening_turn_at_rest() -> None:
     """After windd's trim discards its settling time, what the rotation mark keeps starts
     before the opening turn and ends with it: the commanded yaw turns 360° in it, and the
     vehicle is commanded to stay put from the start to the mark's end."""
-    import bench_accuracy as ba
+    import accuracy_flights as fl
+    import accuracy_scoring as scoring
 
     from windd.core.trim import TrimParams
     from windd.sim.scenarios import ROTATION_END_S, ROTATION_HOVER_S, SCENARIOS
 
     settle = TrimParams().settle_s
-    assert set(ba.ROTATION_TRIM_S) == set(ba.VALIDATION)
-    for sc, (a, z) in ba.ROTATION_TRIM_S.items():
+    assert set(fl.ROTATION_TRIM_S) == set(fl.VALIDATION)
+    for sc, (a, z) in fl.ROTATION_TRIM_S.items():
         assert a > 0 and a + settle < ROTATION_HOVER_S and z == ROTATION_END_S, sc
-        assert ba.score_from_s(sc) >= z + ba.TRIM_SETTLE_S
+        assert scoring.score_from_s(sc) >= z + scoring.TRIM_SETTLE_S
         traj = SCENARIOS[sc].build(0).trajectory
         t = np.arange(a + settle, z + 1e-9, 0.01)
         sp = np.array([traj.setpoint(x) for x in t])
