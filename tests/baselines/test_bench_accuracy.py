@@ -302,17 +302,18 @@ def test_rotation_trim_mark_holds_the_whole_opening_turn_at_rest() -> None:
 
 
 def test_pattern_ratios_flag_any_figure_beyond_the_allowed_ratio() -> None:
-    import bench_accuracy as ba
+    import accuracy_comparisons as cmp
+    import accuracy_rows as rows
 
     ref = {"outdoor-hover": {"vehicle": {"speed_rmse": [0.20, 0.01], "dir_rmse": [4.0, 1]}},
            "indoor-figure8": {"speed_rmse": [0.30, 0.0], "dir_rmse": [20.0, 0.0]}}
-    still, wind, _ = list(ba.PATTERN_ROWS)
-    agg = {ba.REFERENCE_ROW: ref,
+    still, wind, _ = list(rows.PATTERN_ROWS)
+    agg = {rows.REFERENCE_ROW: ref,
            still: {"outdoor-hover": {"vehicle": {"speed_rmse": [0.21, 0], "dir_rmse": [4.2, 0]}},
                    "indoor-figure8": {"speed_rmse": [0.32, 0], "dir_rmse": [99.0, 0]}},
            wind: {"outdoor-hover": {"vehicle": {"speed_rmse": [0.26, 0], "dir_rmse": [4.1, 0]}},
                   "indoor-figure8": {"speed_rmse": [0.31, 0], "dir_rmse": [1.0, 0]}}}
-    r = ba.pattern_ratios(agg, ["outdoor-hover", "indoor-figure8"])
+    r = cmp.pattern_ratios(agg, ["outdoor-hover", "indoor-figure8"])
     assert r[still]["within"]  # direction in still air is not compared
     assert "indoor-figure8/dir_rmse" not in r[still]["ratios"]
     assert not r[wind]["within"] and r[wind]["worst"] == "outdoor-hover/vehicle/speed_rmse"
@@ -320,18 +321,19 @@ def test_pattern_ratios_flag_any_figure_beyond_the_allowed_ratio() -> None:
 
 
 def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error() -> None:
-    import bench_accuracy as ba
+    import accuracy_comparisons as cmp
+    import accuracy_rows as rows
 
-    still, *_ = list(ba.PATTERN_ROWS)
+    still, *_ = list(rows.PATTERN_ROWS)
     key = ("tunnel-validation", "0", "speed_rmse")
 
     def seeds(ref: list[float], mine: list[float]) -> list[dict]:
-        return [{ba.REFERENCE_ROW: {key[0]: {key[1]: {key[2]: r}}},
+        return [{rows.REFERENCE_ROW: {key[0]: {key[1]: {key[2]: r}}},
                  still: {key[0]: {key[1]: {key[2]: m}}}} for r, m in zip(ref, mine, strict=True)]
 
     def judge(ref: list[float], mine: list[float]) -> dict:
         per = seeds(ref, mine)
-        return ba.pattern_ratios(ba.aggregate(per), ["tunnel-validation"], per)[still]
+        return cmp.pattern_ratios(cmp.aggregate(per), ["tunnel-validation"], per)[still]
 
     noisy = judge([0.50, 0.10, 0.93], [0.26, 0.22, 1.47])   # ratio 1.27, spread ±0.4
     assert noisy["worst_ratio"] > 1.2 and noisy["within"]
@@ -340,13 +342,14 @@ def test_pattern_ratio_beyond_the_allowed_passes_only_within_one_standard_error(
     assert not steady["within"] and steady["noise_floor"] == []
     # without the per-seed results only the ratio of means counts
     per = seeds([0.50, 0.10, 0.93], [0.26, 0.22, 1.47])
-    assert not ba.pattern_ratios(ba.aggregate(per), ["tunnel-validation"])[still]["within"]
+    assert not cmp.pattern_ratios(cmp.aggregate(per), ["tunnel-validation"])[still]["within"]
 
 
 def test_a_loss_is_beyond_noise_only_when_the_paired_difference_is_consistent() -> None:
-    import bench_accuracy as ba
+    import accuracy_comparisons as cmp
+    import accuracy_rows as rows
 
-    row, poly, drag = ba.COMPARED_ROW, "global polynomial (Yu 2024)", "drag coefficients"
+    row, poly, drag = rows.COMPARED_ROW, "global polynomial (Yu 2024)", "drag coefficients"
     sc, lv = "tunnel-validation", "0"
 
     def per(mine: list[float], p: list[float], d: list[float]) -> list[dict]:
@@ -356,29 +359,30 @@ def test_a_loss_is_beyond_noise_only_when_the_paired_difference_is_consistent() 
     # against the polynomial windd loses on the mean only by one noisy seed; against the
     # drag model it loses on every seed
     seeds = per([0.20, 0.90, 0.30], [0.40, 0.35, 0.35], [0.15, 0.80, 0.25])
-    agg = ba.aggregate(seeds)
-    beats = ba.comparisons(agg, [poly, drag], [sc], row)
+    agg = cmp.aggregate(seeds)
+    beats = cmp.comparisons(agg, [poly, drag], [sc], row)
     assert beats == {f"{sc}/{lv}/speed_rmse": {poly: False, drag: False}}
-    assert ba.losses_beyond_noise(seeds, beats, row) == [f"{sc}/{lv}/speed_rmse vs {drag}"]
+    assert cmp.losses_beyond_noise(seeds, beats, row) == [f"{sc}/{lv}/speed_rmse vs {drag}"]
 
 
 def test_deployment_ratios_take_the_trimmed_rows_where_the_flight_starts_in_still_air() -> None:
-    import bench_accuracy as ba
+    import accuracy_comparisons as cmp
+    import accuracy_rows as rows
 
-    still, *_ = list(ba.PATTERN_ROWS)
-    ref, ref_t = ba.REFERENCE_ROW, ba.REFERENCE_ROW + ba.TRIM
+    still, *_ = list(rows.PATTERN_ROWS)
+    ref, ref_t = rows.REFERENCE_ROW, rows.REFERENCE_ROW + rows.TRIM
     agg = {ref: {"indoor-figure8": {"vert_rmse": [0.05, 0]},
                  "outdoor-hover": {"vehicle": {"speed_rmse": [0.20, 0]}}},
            still: {"indoor-figure8": {"vert_rmse": [0.08, 0]},      # 1.6× untrimmed
                    "outdoor-hover": {"vehicle": {"speed_rmse": [0.21, 0]}}},
            ref_t: {"indoor-figure8": {"vert_rmse": [0.040, 0]}},
-           still + ba.TRIM: {"indoor-figure8": {"vert_rmse": [0.042, 0]}}}
-    untrimmed = ba.pattern_ratios(agg, ["indoor-figure8", "outdoor-hover"])
-    trimmed = ba.pattern_ratios(agg, ["indoor-figure8"], None, ba.TRIM)
+           still + rows.TRIM: {"indoor-figure8": {"vert_rmse": [0.042, 0]}}}
+    untrimmed = cmp.pattern_ratios(agg, ["indoor-figure8", "outdoor-hover"])
+    trimmed = cmp.pattern_ratios(agg, ["indoor-figure8"], None, rows.TRIM)
     assert not untrimmed[still]["within"]
-    assert set(trimmed) == {still + ba.TRIM}
-    assert abs(trimmed[still + ba.TRIM]["ratios"]["indoor-figure8/vert_rmse"] - 1.05) < 1e-9
-    deploy = ba.deployment_ratios(untrimmed, trimmed, ["indoor-figure8"])[still]
+    assert set(trimmed) == {still + rows.TRIM}
+    assert abs(trimmed[still + rows.TRIM]["ratios"]["indoor-figure8/vert_rmse"] - 1.05) < 1e-9
+    deploy = cmp.deployment_ratios(untrimmed, trimmed, ["indoor-figure8"])[still]
     assert deploy["within"]
     assert set(deploy["ratios"]) == {"indoor-figure8/vert_rmse", "outdoor-hover/vehicle/speed_rmse"}
     assert abs(deploy["ratios"]["outdoor-hover/vehicle/speed_rmse"] - 1.05) < 1e-9

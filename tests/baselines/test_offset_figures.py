@@ -2,7 +2,7 @@
 
 import math
 
-import bench_accuracy as ba
+import accuracy_comparisons as cmp
 import numpy as np
 import offset_figures as of
 
@@ -46,7 +46,7 @@ def test_learning_ratio_per_figure_leaves_out_direction_in_still_air() -> None:
                "tunnel-validation": {"1": {"speed_rmse": [0.25, 0], "dir_rmse": [10.0, 0]},
                                      "0": {"dir_rmse": [30.0, 0]}}}
     r = of.learning_ratios(learning, trimmed, ["indoor-figure8", "tunnel-validation"],
-                           ba._leaves, ba._undefined)
+                           cmp.leaves, cmp.direction_undefined)
     assert set(r) == {"indoor-figure8/speed_rmse", "indoor-figure8/vert_rmse",
                       "tunnel-validation/1/speed_rmse", "tunnel-validation/1/dir_rmse"}
     assert math.isclose(r["indoor-figure8/vert_rmse"], 1.2)
