@@ -218,17 +218,18 @@ def test_offset_learning_beyond_the_allowed_ratio_is_noise_only_within_one_stand
 ) -> None:
     """A learning / trim ratio above 1.15 is marked noise only when its paired per-seed
     excess is smaller than its standard error, as the pattern ratios' noise floor."""
-    import bench_accuracy as ba
+    import accuracy_report as report
+    import accuracy_rows as rows
 
-    trimmed = ba.COMPARED_ROW + ba.TRIM
+    trimmed = rows.COMPARED_ROW + rows.TRIM
 
     def run(trim: list[float], learn: list[float]) -> dict:
-        per = [{ba.OFFSET_LEARNING_ROW: {"indoor-figure8": {"speed_rmse": a}},
+        per = [{rows.OFFSET_LEARNING_ROW: {"indoor-figure8": {"speed_rmse": a}},
                 trimmed: {"indoor-figure8": {"speed_rmse": b}}}
                for b, a in zip(trim, learn, strict=True)]
-        r = ba.AirframeRun("m300", per, [{} for _ in per], [{} for _ in per],
-                           [{} for _ in per], {}, [])
-        return ba.offset_and_sigma(r, ["indoor-figure8"])
+        r = report.AirframeRun("m300", per, [{} for _ in per], [{} for _ in per],
+                               [{} for _ in per], {}, [])
+        return report.offset_and_sigma(r, ["indoor-figure8"])
 
     noisy = run([0.50, 0.10, 0.93], [0.26, 0.22, 1.47])       # ratio 1.27, spread ±0.4
     assert noisy["offset_learning_ratio"]["indoor-figure8/speed_rmse"] > 1.2
