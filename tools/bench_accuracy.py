@@ -112,7 +112,6 @@ from accuracy_flights import (
     TRIM_WINDOWS_S,
     VALIDATION,
     VEHICLES,
-    Flight,
     airframe_dir,
     load_flight,
     mark_s,
@@ -136,7 +135,6 @@ from accuracy_rows import (
     WINDD_ROWS,
     RowSpec,
     pattern_key,
-    variant_vehicle,
     windd_estimates,
     windd_rows,
 )
@@ -147,9 +145,6 @@ from task_graph import Graph
 from windd.baselines import BaselineEstimator, Selection, map_from_dict
 from windd.baselines.trim import TrimmedMap, baseline_trim
 from windd.config import load_vehicle
-from windd.core.estimator import WindEstimator
-from windd.model_file import load_model
-from windd.pipeline.run import log_estimator_params
 
 
 def _trim_record(trims: list[dict]) -> dict | None:
@@ -186,7 +181,7 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
         if spec.trim:
             out["trims"][spec.name] = _trim_record(e.trims)
     if scenario in offset_figures.GAIN_SCENARIOS:
-        out["low_wind"][offset_ceiling.CEILING_ROW] = low_wind_ceiling(
+        out["low_wind"][offset_ceiling.CEILING_ROW] = offset_ceiling.low_wind_ceiling(
             vehicle_path, model_path, f, scenario, work)
     params = vehicle.estimator_params()
     for md in maps:
@@ -201,32 +196,6 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
             est = BaselineEstimator(params, TrimmedMap(base.map, tuple(trim))).run(f.batch)
             out["rows"][est_name(md) + TRIM] = score(scenario, f, est.wind_n, est.valid)
     return out
-
-
-def low_wind_ceiling(vehicle_path: Path, model_path: Path, f: Flight, scenario: str,
-                     work: Path) -> dict:
-    """:data:`COMPARED_ROW` (untrimmed, no learning) corrected by the hindsight constant
-    offset of its low-wind ticks (tools/offset_ceiling.py): their low-wind metrics and the
-    offset ``b_n`` (N, map frame x, y)."""
-    spec = RowSpec(COMPARED_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0])
-    vehicle = load_vehicle(variant_vehicle(vehicle_path, spec.form, spec.lag,
-                                            work / "vehicle-ceiling.yaml"))
-    model = load_model(model_path, vehicle.name)
-    if f.log is None:
-        raise ValueError("low_wind_ceiling needs the flight's log (load_flight reads it)")
-    params = log_estimator_params(vehicle, f.log)
-
-    def run(b: np.ndarray) -> np.ndarray:
-        est = WindEstimator(params, model)
-        est.set_offset((float(b[0]), float(b[1]), 0.0), (0.0, 0.0))
-        r = est.run_batch(f.batch)
-        return np.where(r.valid[:, None], r.wind_n, np.nan)
-
-    wind0 = run(np.zeros(2))
-    sel = scored(scenario, f, wind0, np.isfinite(wind0[:, 0]))
-    low = sel & (np.hypot(f.wind_true[:, 0], f.wind_true[:, 1]) <= offset_figures.LOW_WIND_M_S)
-    b, wind = offset_ceiling.hindsight_offset(run, f.wind_true, low)
-    return {**offset_figures.low_wind_metrics(wind, f.wind_true, sel), "b_n": b.tolist()}
 
 
 def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Path,
@@ -258,8 +227,8 @@ def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Pa
         if spec.name == SIGMA_ROW:
             cov = sigma_figures(scenario, f, e)
     if gain:
-        low[offset_ceiling.CEILING_ROW] = low_wind_ceiling(vpath, model_path, f, scenario,
-                                                           work)
+        low[offset_ceiling.CEILING_ROW] = offset_ceiling.low_wind_ceiling(
+            vpath, model_path, f, scenario, work)
     return {"rows": rows, "low_wind": low, "coverage": cov}
 
 
