@@ -3,36 +3,39 @@
     python tools/bench_accuracy.py [--seeds 5] [--quick] [--jobs 2] [--work DIR]
                                    [--airframes m300,light] [--scenarios A,B]
 
-Per airframe (:data:`AIRFRAMES`: the M300-like vehicle first, then the light 2.6 kg one,
-each with its own vehicle file, :data:`VEHICLES`) and seed: fly the simulator's
-calibration scenarios, calibrate windd (``windd calibrate``, its defaults) and the
-baselines (windd.baselines, on the same logs and truth), fly every validation scenario of
-the paper — each opens with a 360° yaw turn (``windd.sim.scenarios.ROTATION_HOVER_S``,
-``ROTATION_END_S``) — and run windd (the function behind ``windd replay``,
-:func:`windd.evaluation.replay.replay`, on the log read once: scalar, vector and hybrid
-TPS, lag matching on and off) and the baselines side by side on the same aligned ticks.
-Every flight draws its own sensor errors (seed, scenario, flight): no validation flight
-shares its calibration flights' draws.
+Per airframe (:data:`accuracy_flights.AIRFRAMES`: the M300-like vehicle first, then the
+light 2.6 kg one, each with its own vehicle file, :data:`accuracy_flights.VEHICLES`) and
+seed: fly the simulator's calibration scenarios, calibrate windd (``windd calibrate``, its
+defaults) and the baselines (windd.baselines, on the same logs and truth), fly every
+validation scenario of the paper — each opens with a 360° yaw turn
+(``windd.sim.scenarios.ROTATION_HOVER_S``, ``ROTATION_END_S``) — and run windd (the
+function behind ``windd replay``, :func:`windd.evaluation.replay.replay`, on the log read
+once: scalar, vector and hybrid TPS, lag matching on and off) and the baselines side by
+side on the same aligned ticks. Every flight draws its own sensor errors (seed, scenario,
+flight): no validation flight shares its calibration flights' draws.
 
 Also calibrates windd without a tunnel from the ``pattern-still-air`` (``--truth still``)
 and ``pattern-steady-wind`` (``--truth unknown-steady``: the wind is not given) flights and
-runs those models as extra rows (:data:`PATTERN_ROWS`), with each one's ratio to the
-tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios``), and from the tunnel logs
-with ``windd calibrate --cv levels`` (:data:`LEVELS_CV_ROW`).
+runs those models as extra rows (:data:`accuracy_rows.PATTERN_ROWS`), with each one's ratio
+to the tunnel-calibrated vector TPS per RMSE figure (``pattern_ratios``), and from the
+tunnel logs with ``windd calibrate --cv levels`` (:data:`accuracy_rows.LEVELS_CV_ROW`).
 
 The force offset:
 
-* **still-air trim** — on the flights that begin in still air (:data:`TRIM_WINDOWS_S`: the
-  tunnel before it starts, the indoor flights' takeoff hover) every method also runs
-  *trimmed* over that hover (windd: ``replay --bias-trim``; each baseline:
-  :mod:`windd.baselines.trim`), as rows ending in ", still-air trim";
-* **offset learning** — :data:`OFFSET_LEARNING_ROW`: the vehicle file with
+* **still-air trim** — on the flights that begin in still air
+  (:data:`accuracy_flights.TRIM_WINDOWS_S`: the tunnel before it starts, the indoor
+  flights' takeoff hover) every method also runs *trimmed* over that hover (windd:
+  ``replay --bias-trim``; each baseline: :mod:`windd.baselines.trim`), as rows ending in
+  ", still-air trim";
+* **offset learning** — :data:`accuracy_rows.OFFSET_LEARNING_ROW`: the vehicle file with
   ``offset_learning: {enabled: true}`` (the in-flight offset filter), untrimmed;
-* **rotation trim** — :data:`ROTATION_TRIM_ROW`: a trim over the opening 360° turn
-  (:data:`ROTATION_TRIM_S`), on every flight, in whatever wind blows.
+* **rotation trim** — :data:`accuracy_rows.ROTATION_TRIM_ROW`: a trim over the opening
+  360° turn (:data:`accuracy_flights.ROTATION_TRIM_S`), on every flight, in whatever wind
+  blows.
 
-Every row of a flight is scored on the same ticks: from :data:`TRIM_SETTLE_S` after the
-last mark's end (:func:`score_from_s`). JSON: ``offset_learning_ratio`` {airframe:
+Every row of a flight is scored on the same ticks: from
+:data:`accuracy_scoring.TRIM_SETTLE_S` after the last mark's end
+(:func:`accuracy_scoring.score_from_s`). JSON: ``offset_learning_ratio`` {airframe:
 {figure: learning / still-air trimmed}} with ``offset_learning_worst`` (criterion ≤ 1.15)
 and ``offset_learning_noise_floor`` {airframe: [the figures above 1.15 by less than one
 standard error of their paired per-seed excess, as the pattern ratios' noise floor]},
@@ -44,7 +47,7 @@ corrected by the constant offset fitted on the truth to those very ticks, an upp
 on what any offset learning could give (tools/offset_ceiling.py),
 each of these keys + ``_poor_imu`` (``offset_learning_gain_poor_imu``,
 ``offset_learning_ratio_poor_imu``, …): the same on every validation flight flown again
-with a poorer IMU (:data:`POOR_IMU`), with windd's σ coverage on them
+with a poorer IMU (:data:`accuracy_flights.POOR_IMU`), with windd's σ coverage on them
 (``sigma_cover_1_poor_imu``, … {airframe: {scenario: share}}), and
 ``trims`` (what every trimmed row's mark gave: kind, accepted, offset or why refused).
 
@@ -52,7 +55,8 @@ with a poorer IMU (:data:`POOR_IMU`), with windd's σ coverage on them
 against the wind at the vehicle (truth.csv; the tunnel: its steady levels) lies within ±1σ
 and ±2σ, horizontal (|e_h| ≤ k√2σ_h) and vertical (|e_z| ≤ kσ_v): ``sigma_cover_1``,
 ``sigma_cover_2``, ``sigma_cover_v_1``, ``sigma_cover_v_2`` {airframe: {scenario: share}}
-for :data:`SIGMA_ROW` (windd as shipped), ``sigma_cover_by_row`` for every windd row.
+for :data:`accuracy_rows.SIGMA_ROW` (windd as shipped), ``sigma_cover_by_row`` for every
+windd row.
 
 Prints, per airframe, one table per experiment — rows: windd scalar TPS, windd vector TPS,
 windd vector without lag matching, windd hybrid TPS, the offset rows, the levels-CV row,
@@ -70,6 +74,15 @@ Mapping to the paper: tunnel-validation = its Table (0/1/5/9/10 m/s; 9–10 lie 
 = still-air figure-eight and fast translation (direction against 0° as the paper did);
 outdoor-circle = circular flight; outdoor-free = extended free flights, compared with the
 paper's dynamic trials 3–5 (its hover trials 1–2 are the outdoor-hover setting).
+
+This file holds the command line, the job graph (:func:`build_graph`: fly, calibrate,
+evaluate), the evaluation of one flight (:func:`evaluate`, :func:`evaluate_poor_imu`) and
+the JSON line; the rest lies in tools/: accuracy_flights.py (what is flown, a flight read
+back), accuracy_calibration.py (windd's models, the baselines' maps), accuracy_rows.py
+(windd's rows, one row on a flight), accuracy_scoring.py (the figures of one flight),
+accuracy_comparisons.py (the figures over the seeds and what is compared on them),
+accuracy_report.py (one airframe's keys, lines and tables), with accuracy_metrics.py,
+sigma_coverage.py, offset_figures.py, offset_ceiling.py and accuracy_tables.py.
 """
 
 from __future__ import annotations
@@ -96,9 +109,7 @@ from accuracy_calibration import (
     fit_baseline_maps,
     levels_model_path,
 )
-from accuracy_comparisons import (
-    aggregate,
-)
+from accuracy_comparisons import aggregate
 from accuracy_flights import (
     AIRFRAMES,
     CALIBRATION,
@@ -147,7 +158,9 @@ from windd.baselines.trim import TrimmedMap, baseline_trim
 from windd.config import load_vehicle
 
 
+# -- one flight's evaluation ---------------------------------------------------------------
 def _trim_record(trims: list[dict]) -> dict | None:
+    """The first trim record of a row (trims.json's, what its mark gave), its main fields."""
     keep = ("start_s", "end_s", "from_s", "accepted", "kind", "trim_n", "sd_n", "wind_n",
             "heading_range_deg", "reason")
     return {k: trims[0].get(k) for k in keep} if trims else None
@@ -239,6 +252,7 @@ def evaluate_poor_imu_job(vehicle_path: Path, scenario: str, d: Path, work: Path
 
 
 def est_name(md: dict) -> str:
+    """A baseline's row name, from its fitted map (``map.to_dict()``)."""
     return map_from_dict(md).name
 
 
