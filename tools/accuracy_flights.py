@@ -101,11 +101,13 @@ def simulate(scenario: str, seed: int, out: Path, duration: float | None,
     return out
 
 
-def poor_imu_vehicle(vehicle_path: Path, out: Path) -> Path:
-    """``vehicle_path`` stating the poorer IMU's repeatability (:data:`POOR_IMU_ACCEL_M_S2`
-    as ``uncertainty: accel_repeat_m_s2``), written to ``out``."""
+def stated_imu_vehicle(vehicle_path: Path, out: Path,
+                       accel_m_s2: float = POOR_IMU_ACCEL_M_S2) -> Path:
+    """``vehicle_path`` stating the IMU's repeatability ``accel_m_s2`` (m/s² per axis, as
+    ``uncertainty: accel_repeat_m_s2``; default the poorer IMU's,
+    :data:`POOR_IMU_ACCEL_M_S2`), written to ``out``."""
     data = yaml.safe_load(vehicle_path.read_text()) or {}
-    data.setdefault("uncertainty", {})["accel_repeat_m_s2"] = POOR_IMU_ACCEL_M_S2
+    data.setdefault("uncertainty", {})["accel_repeat_m_s2"] = float(accel_m_s2)
     out.write_text(yaml.safe_dump(data, sort_keys=False))
     return out
 

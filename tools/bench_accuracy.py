@@ -126,8 +126,8 @@ from accuracy_flights import (
     airframe_dir,
     load_flight,
     mark_s,
-    poor_imu_vehicle,
     simulate,
+    stated_imu_vehicle,
 )
 from accuracy_report import (
     OFFSET_KEYS,
@@ -213,14 +213,14 @@ def evaluate(vehicle_path: Path, model_path: Path, maps: list[dict], scenario: s
 
 def evaluate_poor_imu(vehicle_path: Path, model_path: Path, scenario: str, d: Path,
                       work: Path) -> dict:
-    """One :data:`POOR_IMU` flight, with the vehicle file of :func:`poor_imu_vehicle` and
+    """One :data:`POOR_IMU` flight, with the vehicle file of :func:`stated_imu_vehicle` and
     the airframe's own model: ``{"rows": {row: figures}}`` for :data:`COMPARED_ROW`
     (untrimmed), :data:`OFFSET_LEARNING_ROW` and, on the flights that start in still air,
     the compared row still-air trimmed; ``"low_wind"`` (the outdoor hover and circle: the
     first two and the hindsight ceiling), and ``"coverage"``: the σ coverage of
     :data:`SIGMA_ROW` (windd as shipped)."""
     work.mkdir(parents=True, exist_ok=True)
-    vpath = poor_imu_vehicle(vehicle_path, work / "vehicle-poor-imu.yaml")
+    vpath = stated_imu_vehicle(vehicle_path, work / "vehicle-poor-imu.yaml")
     f = load_flight(load_vehicle(vpath), d)
     form = WINDD_ROWS[COMPARED_ROW][0]
     specs = [RowSpec(COMPARED_ROW, "tunnel", form),

@@ -99,12 +99,15 @@ flight (the calibration learns it) and does not wander."""
 
 def mocap_vehicle(airframe: str, work: Path) -> Path:
     """The airframe's vehicle file as the lab writes it: thrust from the commanded thrust
-    (N), the offset uncertainty of :data:`MOCAP_UNCERTAINTY`."""
+    (N), the offset uncertainty of :data:`MOCAP_UNCERTAINTY` in place of the file's."""
     text = (VEHICLES / f"sim-{airframe}.yaml").read_text()
     lines, skip = [], False
     for line in text.splitlines():
         if line.startswith("thrust:"):
             lines += ["thrust:", "  source: thrust"]
+            skip = True
+            continue
+        if line.startswith("uncertainty:"):
             skip = True
             continue
         if skip and (line.startswith(" ") or not line.strip()):
