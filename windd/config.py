@@ -151,14 +151,21 @@ class UncertaintyConfig:
 
     The observer's zero-airspeed force offset changes from flight to flight (accelerometer
     turn-on offset and temperature drift; thrust-curve drift with air density). A model
-    learns its calibration flight's offset; ``accel_repeat_m_s2`` (m/s² per axis, default
-    0.015 ≈ 1.5 mg, a calibrated, warmed-up MEMS IMU) and ``thrust_repeat`` (fraction of the
-    hover thrust, default 0.005) and ``level_error_deg`` say how much another flight's may
-    differ. They widen σ where the map is steep (low airspeed) and are the in-flight offset
-    filter's prior; they do not change the estimate.
+    learns its calibration flight's offset; ``accel_repeat_m_s2`` (m/s² per axis) and
+    ``thrust_repeat`` (fraction of the hover thrust, default 0.005) and ``level_error_deg``
+    say how much another flight's may differ. They widen σ where the map is steep (low
+    airspeed) and are the in-flight offset filter's prior; they do not change the estimate.
     """
 
-    accel_repeat_m_s2: float = field(default=0.015, metadata={"min": 0, "max": 5})
+    accel_repeat_m_s2: float = field(default=0.04, metadata={"min": 0, "max": 5})
+    """Default 0.04 ≈ 4 mg: an IMU whose repeatability nobody measured (a MEMS
+    accelerometer without thermal calibration, flights some 15 K apart; 0.1–0.3 N on a 3 kg
+    airframe, as measured on real ones). State it where it is known: ≈ 0.015 (1.5 mg) for a
+    thermally calibrated, warmed-up IMU. Too wide a prior costs little, too tight a lot: on
+    the simulator's flights, a file that says 4 mg of a 1.2–1.4 mg IMU moves the error by
+    −9 … +4 % (+14–16 % at ≤ 3 m/s in a hover); one that says 1.5 mg of a 4 mg IMU adds up
+    to +62 %, and σ then covers 0.42–0.48 of the errors at ±1σ instead of 0.68
+    (tools/offset_prior_sweep.py, docs/accuracy.md)."""
     thrust_repeat: float = field(default=0.005, metadata={"min": 0, "max": 0.5})
     level_error_deg: float = field(default=0.2, metadata={"min": 0, "max": 5})
     """Flight-to-flight repeatability of the attitude estimate's level (deg): a tilt error

@@ -90,7 +90,10 @@ uncertainty:
   # What no calibration learns, for an honest σ (defaults shown). The force offset's
   # flight-to-flight repeatability: accelerometer (m/s² per axis), thrust curve (share of
   # hover thrust), the attitude estimate's level (deg) and its wander within a flight.
-  accel_repeat_m_s2: 0.015
+  # 0.04 (4 mg) is for an IMU whose repeatability nobody measured; say 0.015 for a
+  # thermally calibrated, warmed-up one. Too tight a value is the costly mistake: σ then
+  # trusts an offset prior the IMU does not keep (docs/trim.md).
+  accel_repeat_m_s2: 0.04
   thrust_repeat: 0.005
   level_error_deg: 0.2
   level_wander_deg: 0.15

@@ -16,3 +16,7 @@ thrust:
     coefficients_n: [0.01315, 4.7628, 36.5148]
 observer:
   gain_kg_s: [13.0, 13.0, 13.0]   # time constant m/k ≈ 0.5 s
+# Its IMU is a thermally calibrated, warmed-up one: the accelerometer repeats to about
+# 1.5 mg from flight to flight (windd's default, 4 mg, is for an IMU nobody measured).
+uncertainty:
+  accel_repeat_m_s2: 0.015

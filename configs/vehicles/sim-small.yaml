@@ -14,3 +14,7 @@ thrust:
     coefficients_n: [0.005, 0.6, 15.6]
 observer:
   gain_kg_s: [3.0, 3.0, 3.0]   # time constant m/k ≈ 0.5 s
+# Its IMU is a thermally calibrated, warmed-up one: the accelerometer repeats to about
+# 1.5 mg from flight to flight (windd's default, 4 mg, is for an IMU nobody measured).
+uncertainty:
+  accel_repeat_m_s2: 0.015

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from windd import synthetic
 from windd.config import load_vehicle
@@ -57,8 +58,9 @@ def test_the_vehicle_file_sets_it_and_refuses_a_bad_value(tmp_path) -> None:
     v = load_vehicle(ROOT / "configs" / "vehicles" / "sim-m300.yaml")
     assert v.estimator_params().heading_sd_deg == pytest.approx(
         math.sqrt(2.0) * v.uncertainty.heading_repeat_deg)
-    assert "uncertainty:" not in src
+    data = yaml.safe_load(src)
+    data.setdefault("uncertainty", {})["heading_repeat_deg"] = -2
     bad = tmp_path / "v.yaml"
-    bad.write_text(src + "\nuncertainty:\n  heading_repeat_deg: -2\n")
+    bad.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match="heading_repeat_deg"):
         load_vehicle(bad)

@@ -168,3 +168,26 @@ def test_a_long_held_heading_keeps_one_window_and_rereads_it_a_few_readings_per_
     assert max(steps) <= REREAD_PER_UPDATE + 1
     assert f.learning and f._shadow is None and f.n_learnt < 400
     assert np.abs(np.array(f.b) - (-0.1, 0.05)).max() < 0.03, f.b
+
+
+def test_a_prior_tighter_than_the_offset_is_overconfident_and_a_wider_one_is_not(model
+                                                                                   ) -> None:
+    # One 360° turn in wind with a 0.33 N offset (why an unmeasured IMU's default prior is
+    # wide, config.UncertaintyConfig.accel_repeat_m_s2): a prior of a third of it holds
+    # the estimate back and claims a posterior SD the error exceeds; one wider than the
+    # offset learns it to within its own SD.
+    wind = np.array([3.0, -1.0, 0.0])
+    off = np.array([0.05, 0.0])                        # m/s²: 0.33 N along x
+    b = _flight(_turns(30.0, 12.0), wind, tuple(off), seed=3)
+    truth = off * synthetic.MASS
+    res = {}
+    for sd in (0.1, 0.4):
+        p = synthetic.params(offset=dataclasses.replace(LEARN, prior_sd_n=(sd, sd)))
+        est = WindEstimator(p, model)
+        for i in range(len(b)):
+            est.step(b.row(i))
+        st = est.offset_state()
+        res[sd] = (abs(st.b[0] - truth[0]), math.sqrt(st.cov[0][0]))
+    (e_tight, sd_tight), (e_wide, sd_wide) = res[0.1], res[0.4]
+    assert e_tight > 2.0 * sd_tight, res
+    assert e_wide < 2.0 * sd_wide and e_wide < 0.5 * e_tight, res

@@ -124,3 +124,20 @@ def test_config_errors_cross_a_process_boundary_whole() -> None:
         "filter.rate_hz", -1, "v.yaml: filter.rate_hz: expected a number > 0, got -1")
     err = pickle.loads(pickle.dumps(ConfigError("mass_kg", "required", source="v.yaml")))
     assert str(err) == "v.yaml: mass_kg: required"
+
+
+def test_an_unmeasured_imu_gets_the_wide_prior_and_the_simulators_state_theirs(
+        tmp_path: Path) -> None:
+    # A file that says nothing of its IMU gets 4 mg (too tight a prior is the costly
+    # mistake: tools/offset_prior_sweep.py); the example file shows that default; the
+    # simulator's airframes state their calibrated IMU's 1.5 mg.
+    p = tmp_path / "v.yaml"
+    p.write_text(yaml.safe_dump(GOOD))
+    v = load_vehicle(p)
+    assert v.uncertainty.accel_repeat_m_s2 == pytest.approx(0.04)
+    assert v.force_bias_sd_n[0] == pytest.approx(0.04 * 6.5)
+    example = yaml.safe_load((ROOT / "configs" / "vehicles" / "example.yaml").read_text())
+    assert example["uncertainty"]["accel_repeat_m_s2"] == pytest.approx(0.04)
+    for af in ("m300", "light", "small"):
+        sim = load_vehicle(ROOT / "configs" / "vehicles" / f"sim-{af}.yaml")
+        assert sim.uncertainty.accel_repeat_m_s2 == pytest.approx(0.015), af
