@@ -98,6 +98,27 @@ def test_learning_batch_equals_streaming_through_gaps_and_reboots(model) -> None
         assert np.nanmax(np.abs(a - batch.wind_n[k]), initial=0.0) < 1e-9, k
         if math.isfinite(s.sigma_h):
             assert abs(s.sigma_h - batch.sigma_h[k]) < 1e-9, k
+    _same_state(est.offset_state(), batch.offset)
+    assert batch.offset.updates > 50 and batch.offset.b != (0.05, 0.0)
+    # a reboot after the last update tick: both end back at the trim
+    flags = flags.copy()
+    flags[n - 3] = int(SampleFlag.REBOOT)
+    late = dataclasses.replace(b, flags=flags)
+    est2 = WindEstimator(synthetic.params(offset=LEARN), model)
+    est2.set_offset((0.05, 0.0, 0.0), (0.1, 0.1))
+    batch2 = est2.run_batch(late)
+    for i in range(n):
+        est2.step(late.row(i))
+    _same_state(est2.offset_state(), batch2.offset)
+    assert batch2.offset.b == (0.05, 0.0) and batch2.offset.updates == 0
+
+
+def _same_state(a, b) -> None:
+    """Two OffsetStates equal to 1e-9 (b) and 1e-12 (covariance)."""
+    assert b is not None
+    assert np.abs(np.subtract(a.b, b.b)).max() < 1e-9, (a, b)
+    assert np.abs(np.subtract(a.cov, b.cov)).max() < 1e-12, (a, b)
+    assert (a.learning, a.updates) == (b.learning, b.updates)
 
 
 def _readings(yaw: np.ndarray, wind: tuple[float, float], b_n: tuple[float, float],

@@ -1,5 +1,6 @@
 """windd replay: batch == streaming, outputs, variants, CLI exit codes."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -134,3 +135,38 @@ def test_cli_replay_and_its_exit_codes(vehicle, model, flight, tmp_path, capsys)
     assert main(["replay", "--config", str(cfg), "--log", str(log), "--out",
                  str(tmp_path / "c"), "--no-plots"]) == 0
     assert main(["replay", "--log", str(log), "--out", str(tmp_path / "c")]) == 78
+
+
+def test_replay_reports_the_offset_it_learnt_as_streaming_leaves_it(vehicle, model,
+                                                                    tmp_path) -> None:
+    # 90 s of turns at 12°/s in a steady wind with a 0.05 m/s² accelerometer offset along x
+    from windd.commands.replay import offset_line
+    from windd.core.estimator import WindEstimator
+    from windd.pipeline.run import align_log, log_estimator_params
+
+    n = 4500
+    yaw = (np.radians(12.0) * np.arange(n) * synthetic.DT + np.pi) % (2 * np.pi) - np.pi
+    b, _ = synthetic.flight(np.zeros((n, 3)), yaw, np.array([3.0, 1.0, 0.0]))
+    b = synth.noisy(b, 5)
+    acc = b.accel_b + np.array([0.05, 0.0, 0.0])
+    t = b.time_us
+    log = TelemetryLog(att_t=t, att_q=b.q, imu_t=t, imu_accel=acc, vel_t=t, vel_n=b.vel_n,
+                       thr_t=t, thr=b.thrust, thrust_kind="rpm", source="turns")
+    res = replay(log, vehicle, model)
+    rec = res.offset
+    assert rec is not None and rec["enabled"] and rec["updates"] > 50
+    est = WindEstimator(log_estimator_params(vehicle, log), model)
+    samples = align_log(log, vehicle.filter.rate_hz)
+    for i in range(len(samples)):
+        est.step(samples.row(i))
+    assert rec == {**est.offset_state().report(), "enabled": True,
+                   "b_m_s2": [round(x / vehicle.mass_kg, 5) for x in est.offset_state().b]}
+    assert abs(rec["b_m_s2"][0] - 0.05) < 0.02 and abs(rec["b_m_s2"][1]) < 0.02
+    write_outputs(res, tmp_path, plots=False)
+    assert json.loads((tmp_path / "offset.json").read_text()) == rec
+    line = offset_line(rec)
+    assert "learnt in" in line and f"{rec['b_n'][0]:+.3f}" in line
+    # the heading held: nothing learnt, and the line says why
+    held = replay(dataclasses.replace(log, att_q=np.tile(b.q[0], (n, 1))), vehicle, model)
+    assert held.offset["updates"] == 0
+    assert "never turned" in offset_line(held.offset)

@@ -35,6 +35,19 @@ from windd.pipeline.errors import EX_DATAERR, EX_NOINPUT, InputDataError
 EX_USAGE = 2
 
 
+def offset_line(rec: dict) -> str:
+    """One line on the offset at the log's end (:func:`~windd.evaluation.replay.offset_record`)."""
+    (bx, by), (sx, sy) = rec["b_n"], rec["sd_n"]
+    if not rec["enabled"]:
+        how = "offset learning off"
+    elif rec["updates"]:
+        how = f"learnt in {rec['updates']} updates"
+    else:
+        how = "not learnt: the heading never turned enough"
+    return (f"force offset at the end: ({bx:+.3f} ± {sx:.3f}, {by:+.3f} ± {sy:.3f}) N, "
+            f"{how}")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("replay", help="run the estimator over a log and score it on truth",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -156,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
                   f"trim {', '.join(f'{x:+.3f}' for x in t['trim_n'])} N (x, y in C; z)")
     n, nv = len(res.estimates), int(res.estimates.valid.sum())
     print(f"{res.source}: {n} ticks, {nv} valid, {res.timings['total_s']:.2f} s")
+    if res.offset is not None:
+        print(offset_line(res.offset))
     if res.metrics:
         m = res.metrics["windd"]
         line = {"speed_rmse": m["speed_h"]["rmse"], "speed_r": m["speed_h"]["r"],

@@ -12,7 +12,7 @@ from windd.core import frames
 from windd.core.dynamic_filter import FilterSchedule
 from windd.core.modes import DEFAULT_HORIZONTAL_INPUT, FORMS, Form, Frame, HorizontalInput
 from windd.core.modes import FRAMES as FRAMES  # the map frames, re-exported
-from windd.core.offset import OffsetParams
+from windd.core.offset import OffsetParams, OffsetState
 from windd.core.thrust import ThrustModel
 
 
@@ -151,7 +151,9 @@ class EstimateBatch:
     ``sigma_h``/``sigma_v`` (N,), ``flags`` (N,) EstimateFlag bits, ``valid`` (N,) bool,
     ``load`` (N,), ``lag_var`` (N, 2): the lag variance in σ per horizontal axis and
     vertically (m²/s², :mod:`windd.core.lag_sigma`; zero where the model's σ has no lag
-    term; NaN on unusable ticks)."""
+    term; NaN on unusable ticks); ``offset``: the force offset's state after the last tick
+    (what ``offset_state()`` gives after streaming the same samples; None without a
+    model)."""
 
     time_us: np.ndarray
     wind_n: np.ndarray
@@ -163,6 +165,7 @@ class EstimateBatch:
     valid: np.ndarray
     load: np.ndarray | None = None
     lag_var: np.ndarray | None = None
+    offset: OffsetState | None = None
 
     def __len__(self) -> int:
         return len(self.time_us)

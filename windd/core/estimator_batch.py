@@ -26,6 +26,7 @@ from windd.core.estimates import (
 )
 from windd.core.lag_sigma import lag_variance_batch
 from windd.core.observer import G0, first_order_batch, measured_force_batch
+from windd.core.offset import OffsetState
 from windd.core.telemetry import SampleBatch, SampleFlag
 
 _BAD = int(INVALIDATING)
@@ -198,8 +199,8 @@ class BatchEstimation:
         if model is None:
             flags[idx] |= _NOMODEL
         else:
-            corr, ar_c, bias_sd, bias_sdv = self._offsets_batch(fr, ch, force_c, load, v_f,
-                                                                 yaw, warming)
+            corr, ar_c, bias_sd, bias_sdv, offset = self._offsets_batch(
+                fr, ch, force_c, load, v_f, yaw, warming)
             speed = np.hypot(ar_c[:, 0], ar_c[:, 1])
             if self.frame == "body":
                 x, solved = bf.solve_wind(ch if p.lag_matching else fr["raw"], ar_c,
@@ -251,16 +252,17 @@ class BatchEstimation:
             sig_v[gi] *= grow_v[good]
         valid = (flags & _BAD) == 0
         return EstimateBatch(t.copy(), wind, air, out_force, sig_h, sig_v, flags, valid,
-                             out_load, None if model is None else out_lag)
+                             out_load, None if model is None else out_lag,
+                             None if model is None else offset)
 
     def _offsets_batch(self, fr: dict, ch: np.ndarray | None, force_c: np.ndarray,
                        load: np.ndarray, v_f: np.ndarray, yaw: np.ndarray,
                        warming: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, OffsetState]:
         """The offset through the batch, as ``step`` runs it: at the update ticks the same
         scalar reading and filter update, in order; between them the offset held. Returns
-        the corrected forces (M, 3), the maps' airflow (M, 3) and the offset's σ (M,)
-        horizontally and vertically."""
+        the corrected forces (M, 3), the maps' airflow (M, 3), the offset's σ (M,)
+        horizontally and vertically, and its state after the last tick."""
         model = self.model
         assert model is not None
         tr = self._off.fresh()
@@ -303,6 +305,11 @@ class BatchEstimation:
             b_after[j] = (bx, by, tr.bz)
             sig_after[j] = tr.sigma()
             sigv_after[j] = tr.sigma_v()
+        last_seg = int(seg_of[-1]) if m else -1
+        while seg_done < last_seg:                  # segment starts after the last update
+            seg_done += 1
+            tr.reset(reboot=bool(reboots[int(fr["bounds"][seg_done])]))
+        final = tr.state()
         # The offset in force at the start of every tick: set by the last event before it —
         # an update at an earlier tick, or a reboot's reset (back to the trim) at this one.
         base = np.array([*tr.fresh().filter.b, tr.fresh().bz])
@@ -325,7 +332,7 @@ class BatchEstimation:
             same[ok] = seg_of[upd[last[ok]]] == seg_of[ok]
             sig[same] = sig_after[last[same]]
             sigv[same] = sigv_after[last[same]]
-        return corr, ar_c, sig, sigv
+        return corr, ar_c, sig, sigv, final
 
 
 def _dynamic_filter(x: np.ndarray, alpha: np.ndarray, solved: np.ndarray, bounds: np.ndarray

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from windd.config import VehicleConfig
-from windd.core.estimator import EstimateBatch, WindEstimator
+from windd.core.estimator import EstimateBatch, EstimatorParams, WindEstimator
 from windd.core.frames import direction_from_deg_batch
 from windd.core.telemetry import SampleBatch, TelemetryLog
 from windd.core.wind_model import WindModel
@@ -67,6 +67,24 @@ class ReplayResult:
     """Share of invalid ticks and why (:func:`windd.evaluation.invalid.invalid_summary`)."""
     skipped: list[str] = field(default_factory=list)
     """Damage in the log that was skipped (position: what), if the log was damaged."""
+    offset: dict[str, Any] | None = None
+    """The force offset at the log's end (:func:`offset_record`; None without a model)."""
+
+
+def offset_record(est: EstimateBatch, params: EstimatorParams, mass_kg: float
+                  ) -> dict[str, Any] | None:
+    """What the offset filter holds at the log's end (offset.json): the daemon's status
+    fields (``b_n``, ``sd_n`` N in the map frame, ``learning``, ``updates``, ``enabled``) and
+    ``b_m_s2``, the offset over the mass (m/s², x and y): the accelerometer offset it
+    stands for. Over several flights with turns, the RMS of ``b_m_s2`` is the IMU's
+    flight-to-flight repeatability to state as ``uncertainty: accel_repeat_m_s2``
+    (docs/trim.md). None without a model."""
+    if est.offset is None:
+        return None
+    rec = est.offset.report()
+    rec["enabled"] = bool(params.offset is not None and params.offset.enabled)
+    rec["b_m_s2"] = [round(x / mass_kg, 5) for x in est.offset.b]
+    return rec
 
 
 def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindModel | None,
@@ -114,7 +132,8 @@ def replay(log: TelemetryLog | str | Path, vehicle: VehicleConfig, model: WindMo
             est = WindEstimator(params, model).run_batch(samples)
     timings["estimate_s"] = time.perf_counter() - t2
     res = ReplayResult(log.source, samples, est, timings=timings,
-                       trims=[a.as_dict() for a in applied], warnings=notes, skipped=skipped)
+                       trims=[a.as_dict() for a in applied], warnings=notes, skipped=skipped,
+                       offset=offset_record(est, params, vehicle.mass_kg))
     if log.accel_derived:
         res.warnings.append(f"{log.source}: no accelerometer in the log; acceleration derived "
                             f"from velocity, a = Rᵀ(dv/dt − g e₃)")
@@ -220,6 +239,10 @@ def write_outputs(res: ReplayResult, out_dir: str | Path, plots: bool = True,
     if res.trims:
         p = out / "trims.json"
         p.write_text(json.dumps(res.trims, indent=2) + "\n", encoding="utf-8")
+        paths.append(p)
+    if res.offset is not None:
+        p = out / "offset.json"
+        p.write_text(json.dumps(res.offset, indent=2) + "\n", encoding="utf-8")
         paths.append(p)
     if res.metrics is not None:
         p = out / "metrics.json"

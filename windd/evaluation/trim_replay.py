@@ -107,4 +107,5 @@ def estimate_with_trims(samples: SampleBatch, params: EstimatorParams, model: Wi
         applied.append(AppliedTrim(m, TrimResult(False, zero3, zero3,
                                                  "the mark lies outside the log", 0, zero3),
                                    None))
-    return EstimateBatch(t_us.copy(), wind, air, force, sig_h, sig_v, flags, valid), applied
+    return EstimateBatch(t_us.copy(), wind, air, force, sig_h, sig_v, flags, valid,
+                         offset=est.offset_state()), applied

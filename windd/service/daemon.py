@@ -269,11 +269,7 @@ class Daemon:
     def _offset_report(self) -> dict[str, Any]:
         """The force offset in use: what was learnt in flight or trimmed (N, map frame),
         its 1-σ, whether the heading turned enough to learn, and the updates so far."""
-        st = self.estimator.offset_state()
-        return {"b_n": [round(x, 4) for x in st.b],
-                "sd_n": [round(math.sqrt(max(st.cov[0][0], 0.0)), 4),
-                         round(math.sqrt(max(st.cov[1][1], 0.0)), 4)],
-                "learning": st.learning, "updates": st.updates,
+        return {**self.estimator.offset_state().report(),
                 "enabled": bool(self.estimator.params.offset is not None
                                 and self.estimator.params.offset.enabled)}
 
