@@ -59,7 +59,8 @@ filter:
   # true: the velocity in the wind triangle goes through the same filter dynamics as the
   # force (no spurious wind while accelerating); false: the paper's form (default true).
   lag_matching: true
-  # Horizontal force-to-wind form: model (what calibration chose), vector, or scalar.
+  # Horizontal force-to-wind form: model (what calibration chose: hybrid, or scalar where
+  # its CV error is lower), hybrid, vector, or scalar.
   form: model
   # Seconds after a (re)start before an estimate counts as valid (default 2).
   warmup_s: 2.0

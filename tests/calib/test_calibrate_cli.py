@@ -67,7 +67,7 @@ def test_calibrate_writes_the_model_the_daemon_loads(logs, tmp_path, capsys) -> 
         assert (rep / name).stat().st_size > 0
     data = json.loads((rep / "report.json").read_text())
     assert data["coverage"]["missing_levels_m_s"] == [1, 3, 5, 7]
-    assert data["form"] in ("scalar", "vector")
+    assert data["form"] in ("scalar", "hybrid")
     text = (rep / "report.txt").read_text()
     assert "λ" in text and "K =" in text and "coverage gaps" in text
 

@@ -15,7 +15,10 @@ def test_vector_form_learns_an_anisotropic_airframe_better() -> None:
     t = synthetic.tunnel_table(yaw_step_deg=10.0, noise=0.02, side=0.15)
     m = fit_wind_model(t, "s", form="auto")
     assert m.meta["cv_rms_h_vector"] < m.meta["cv_rms_h_scalar"]
-    assert m.form == "vector"
+    assert m.form == "hybrid"            # the vector family; its direction from the hybrid
+    straight = fit_wind_model(synthetic.tunnel_table(yaw_step_deg=10.0, noise=0.02), "s",
+                              form="auto")
+    assert straight.form in ("hybrid", "scalar")
 
 
 def test_observer_bias_is_absorbed_by_the_vector_form() -> None:

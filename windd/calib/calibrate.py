@@ -7,7 +7,8 @@
    tick, decimated; each point weighs the seconds it stands for.
 3. Fit with :func:`windd.core.model_fit.fit_wind_model` (scalar and vector TPS, load input,
    vertical polynomial; λ, the load scaling, K and J cross-validated over contiguous blocks
-   of flight; ``form="auto"`` picks the lower CV error).
+   of flight; ``form="auto"``: the scalar form where its CV error is lower, else the
+   hybrid).
 4. σ pass (:mod:`windd.calib.held_out_sigma`): for every cross-validation fold the maps
    refitted without it and the estimator run over the ticks it held out; the RMS of those
    estimates' errors against the truth, by airspeed, is σ (the estimator adds the

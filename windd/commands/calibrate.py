@@ -40,7 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="model file to write (.npz)")
     p.add_argument("--report", metavar="DIR", help="write report.txt/json and PNGs here")
     p.add_argument("--form", choices=("auto", "vector", "scalar", "hybrid"), default="auto",
-                   help="horizontal form the daemon uses (auto = lower CV error)")
+                   help="horizontal form the daemon uses (auto: scalar where its CV error is "
+                        "lower, else hybrid)")
     p.add_argument("--frame", choices=("body", "heading"), default="body",
                    help="map frame: body (force and airflow in the body's x-y plane; holds in "
                         "manoeuvres) or heading (the paper's frame C)")

@@ -128,8 +128,8 @@ def fit_wind_model(
 ) -> WindModel:
     """Fit both horizontal forms and the vertical model with cross-validated λ, K and J.
 
-    ``form`` ("vector", "scalar", "hybrid" or "auto" = the lower CV error of vector and
-    scalar) is the one the estimator uses. σ tables come from each form's held-out
+    ``form`` ("vector", "scalar", "hybrid" or "auto": scalar where its CV error is lower,
+    else hybrid) is the one the estimator uses. σ tables come from each form's held-out
     residuals, the table's noise SDs, and the flight-to-flight repeatability of the
     observer's force offset ``force_bias_sd_n`` (N per axis: accelerometer offset,
     thrust-curve drift) carried through the map's local slope — a calibration flight learns
@@ -193,7 +193,13 @@ def fit_wind_model(
     err_h = np.hypot(cv_sp * np.cos(th_h) - ar[:, 0], cv_sp * np.sin(th_h) - ar[:, 1])
     rms_s, rms_v, rms_h = (_rms(e, wts) for e in (err_s, err_v, err_h))
     if form == "auto":
-        form = "vector" if rms_v <= rms_s else "scalar"
+        # Between the scalar and the vector family, the lower CV error. Within the family
+        # the hybrid: its CV error cannot be weighed against the vector's on the same
+        # flights, whose held-out blocks share the calibration flight's heading error and
+        # offset drift; the vector TPS fits those (the flow angle's k = 0, 1 harmonics) and
+        # its σ with them, and on another flight both are wrong (docs/calibrate.md: the
+        # vector form's ±1σ covers 0.46–0.54 outdoors, the hybrid's 0.64–0.67).
+        form = "hybrid" if rms_v <= rms_s else "scalar"
     form = _form(form)
 
     fh = np.hypot(f[:, 0], f[:, 1])
