@@ -7,7 +7,8 @@ A user seldom knows their accelerometer's flight-to-flight repeatability, and th
 filter's prior and σ come from what the file says. For each airframe, IMU (``own``: the
 airframe's own, 1.2–1.4 mg; ``poor``: the benchmark's poorer-IMU flights,
 :data:`accuracy_flights.POOR_IMU_ACCEL_M_S2`) and stated repeatability (mg), windd as
-shipped (:data:`accuracy_rows.SIGMA_ROW`: offset learning on) on every validation flight.
+shipped (:data:`accuracy_rows.SIGMA_ROW`: hybrid form, offset learning on; ``--form`` for
+another map form) on every validation flight.
 Per scenario, pooled over the seeds and on the benchmark's ticks
 (:func:`accuracy_scoring.vehicle_ticks`):
 
@@ -20,7 +21,7 @@ Per scenario, pooled over the seeds and on the benchmark's ticks
 Usage::
 
     python tools/offset_prior_sweep.py --work /tmp/ba5 [--airframes m300,light]
-        [--imus own,poor] [--stated-mg 1.5,4] [--scenarios …] [--jobs 2]
+        [--imus own,poor] [--stated-mg 1.5,4] [--scenarios …] [--form hybrid] [--jobs 2]
 
 Prints a table, then one JSON line: {airframe: {imu: {stated mg: {scenario: figures}}}}.
 """
@@ -56,6 +57,7 @@ from sigma_coverage import horizontal_coverage  # noqa: E402
 
 from windd.cli import single_blas_thread  # noqa: E402
 from windd.config import load_vehicle  # noqa: E402
+from windd.core.modes import FORMS  # noqa: E402
 
 IMUS = ("own", "poor")
 MG_M_S2 = 9.80665e-3
@@ -77,17 +79,18 @@ def pooled(err: list[np.ndarray], sigma: list[np.ndarray], low: list[dict]) -> d
     return out
 
 
-def case(work: str, airframe: str, imu: str, stated_mg: float, scenarios: list[str]
-         ) -> dict[str, dict]:
-    """One airframe, IMU and stated repeatability on every seed's flights of ``scenarios``."""
+def case(work: str, airframe: str, imu: str, stated_mg: float, scenarios: list[str],
+         form: str = "hybrid") -> dict[str, dict]:
+    """One airframe, IMU and stated repeatability on every seed's flights of ``scenarios``,
+    the map in ``form``."""
     single_blas_thread()
     root = airframe_dir(Path(work), airframe)
-    out_dir = root / "prior-sweep" / f"{imu}-{stated_mg:g}mg"
+    out_dir = root / "prior-sweep" / f"{imu}-{stated_mg:g}mg-{form}"
     out_dir.mkdir(parents=True, exist_ok=True)
     vpath = stated_imu_vehicle(VEHICLES[airframe], out_dir / "vehicle.yaml",
                                stated_mg * MG_M_S2)
     vehicle = load_vehicle(vpath)
-    spec = RowSpec(SIGMA_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0], learning=True)
+    spec = RowSpec(SIGMA_ROW, "tunnel", form, learning=True)
     res = {}
     for sc in scenarios:
         err, sig, low = [], [], []
@@ -115,6 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stated-mg", default="1.5,4",
                     help="repeatabilities the vehicle file states, mg per axis")
     ap.add_argument("--scenarios", default=",".join(VALIDATION))
+    ap.add_argument("--form", default=WINDD_ROWS[COMPARED_ROW][0], choices=FORMS,
+                    help="the map's form (default the shipped row's, the one windd calibrate "
+                         "--form auto picks unless scalar wins)")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
     airframes, imus = a.airframes.split(","), a.imus.split(",")
@@ -131,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--stated-mg: expected finite values >= 0, got {a.stated_mg!r}")
     keys = [(af, imu, mg) for af in airframes for imu in imus for mg in stated]
     with ProcessPoolExecutor(a.jobs, initializer=die_with_parent) as pool:
-        futs = {k: pool.submit(case, str(a.work), *k, scenarios) for k in keys}
+        futs = {k: pool.submit(case, str(a.work), *k, scenarios, a.form) for k in keys}
         done = {k: f.result() for k, f in futs.items()}
     out: dict = {}
     rows = []
@@ -143,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
                          f"{r['err']:.3f} / {r['sigma']:.3f}",
                          f"m/s (error / σ_h per axis); ±1σ {r['cover_1']:.2f}, "
                          f"±2σ {r['cover_2']:.2f}{lw}"))
-    report("stated IMU repeatability against the IMU's: windd as shipped", rows, out)
+    report(f"stated IMU repeatability against the IMU's: windd as shipped, {a.form} form",
+           rows, out)
     return 0
 
 

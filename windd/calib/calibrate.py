@@ -129,6 +129,23 @@ def _horizontal_map_fit(o: CalibrationOptions):
     return fit
 
 
+MOCAP_HEADING_DEG = 0.1
+"""A heading that repeats to better than this (deg) is a motion-capture one (a compass
+repeats to about 1°, a dual-antenna GNSS to 0.1–0.2°)."""
+
+
+def auto_vector_form(vehicle: VehicleConfig) -> str:
+    """The form ``--form auto`` gives where the vector family beats the scalar: the hybrid,
+    unless the vehicle file says its calibration flights carry neither a heading error nor
+    an accelerometer offset — a motion-capture lab's (heading to better than
+    :data:`MOCAP_HEADING_DEG`, ``accel_repeat_m_s2: 0``: acceleration from the markers).
+    There the flow angle's first harmonics the hybrid leaves out are the airframe's own,
+    and the vector TPS keeps them (figure-eight protocol, docs/calibrate.md)."""
+    u = vehicle.uncertainty
+    mocap = u.heading_repeat_deg < MOCAP_HEADING_DEG and u.accel_repeat_m_s2 == 0.0
+    return "vector" if mocap else "hybrid"
+
+
 def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | Path | Truth]],
               options: CalibrationOptions | None = None,
               progress: Callable[[str], None] | None = None) -> CalibrationResult:
@@ -187,7 +204,7 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
                               force_bias_sd_n=vehicle.horizontal_bias_sd_n(o.frame),
                               horizontal_input=vehicle.observer.horizontal_input, cv=o.cv,
                               frame=o.frame, load=o.load, max_centres=o.max_centres,
-                              sigma_bias="live")
+                              sigma_bias="live", auto_vector=auto_vector_form(vehicle))
 
     model = fit()
     flown = [s.load_flown for s in summaries if s.load_flown is not None]

@@ -125,25 +125,28 @@ def fit_wind_model(
     load: str | float = "auto",
     max_centres: int | None = MAX_CENTRES,
     sigma_bias: str = "table",
+    auto_vector: Form = "hybrid",
 ) -> WindModel:
     """Fit both horizontal forms and the vertical model with cross-validated λ, K and J.
 
     ``form`` ("vector", "scalar", "hybrid" or "auto": scalar where its CV error is lower,
-    else hybrid) is the one the estimator uses. σ tables come from each form's held-out
-    residuals, the table's noise SDs, and the flight-to-flight repeatability of the
-    observer's force offset ``force_bias_sd_n`` (N per axis: accelerometer offset,
-    thrust-curve drift) carried through the map's local slope — a calibration flight learns
-    its own offset, the next flight has another. ``warp``: the TPS input warp f0 (N), "auto"
-    (from the data's drag curve, :func:`~windd.core.wind_model.drag_crossover_force`) or
-    "off" (the paper's raw (m, n)). ``horizontal_input`` and ``frame`` record how the
-    table's forces were measured (estimator parameters of the same names). ``cv``: the folds
-    (:func:`cv_tests`); the held-out residuals behind σ come from the same folds. ``load``:
-    "auto" (the TPS reads the load factor when the table spans it and the CV prefers it),
-    "off", or a scaling (N per unit load). ``max_centres``: cap on each TPS's centres
-    (weighted cell means above it, :func:`~windd.core.tps.reduce_points`). ``sigma_bias``:
-    "table" puts the offset's σ (``force_bias_sd_n`` through the slope at the training
-    points) into the σ tables; "live" leaves it out — the estimator adds it at the map's
-    slope where it runs, from its offset filter's covariance (learnt or the prior).
+    else ``auto_vector``, the hybrid unless the caller knows the calibration flight carries
+    no heading error and no force offset drift) is the one the estimator uses. σ tables come
+    from each form's held-out residuals, the table's noise SDs, and the flight-to-flight
+    repeatability of the observer's force offset ``force_bias_sd_n`` (N per axis:
+    accelerometer offset, thrust-curve drift) carried through the map's local slope — a
+    calibration flight learns its own offset, the next flight has another. ``warp``: the TPS
+    input warp f0 (N), "auto" (from the data's drag curve,
+    :func:`~windd.core.wind_model.drag_crossover_force`) or "off" (the paper's raw (m, n)).
+    ``horizontal_input`` and ``frame`` record how the table's forces were measured
+    (estimator parameters of the same names). ``cv``: the folds (:func:`cv_tests`); the
+    held-out residuals behind σ come from the same folds. ``load``: "auto" (the TPS reads
+    the load factor when the table spans it and the CV prefers it), "off", or a scaling (N
+    per unit load). ``max_centres``: cap on each TPS's centres (weighted cell means above
+    it, :func:`~windd.core.tps.reduce_points`). ``sigma_bias``: "table" puts the offset's σ
+    (``force_bias_sd_n`` through the slope at the training points) into the σ tables; "live"
+    leaves it out — the estimator adds it at the map's slope where it runs, from its offset
+    filter's covariance (learnt or the prior).
     """
     if sigma_bias not in ("table", "live"):
         raise ValueError(f"sigma_bias must be table or live, got {sigma_bias!r}")
@@ -194,12 +197,13 @@ def fit_wind_model(
     rms_s, rms_v, rms_h = (_rms(e, wts) for e in (err_s, err_v, err_h))
     if form == "auto":
         # Between the scalar and the vector family, the lower CV error. Within the family
-        # the hybrid: its CV error cannot be weighed against the vector's on the same
-        # flights, whose held-out blocks share the calibration flight's heading error and
-        # offset drift; the vector TPS fits those (the flow angle's k = 0, 1 harmonics) and
-        # its σ with them, and on another flight both are wrong (docs/calibrate.md: the
-        # vector form's ±1σ covers 0.46–0.54 outdoors, the hybrid's 0.64–0.67).
-        form = "hybrid" if rms_v <= rms_s else "scalar"
+        # the hybrid (``auto_vector``): its CV error cannot be weighed against the vector's
+        # on the same flights, whose held-out blocks share the calibration flight's heading
+        # error and offset drift; the vector TPS fits those (the flow angle's k = 0, 1
+        # harmonics) and its σ with them, and on another flight both are wrong
+        # (docs/calibrate.md: the vector form's ±1σ covers 0.46–0.54 outdoors, the
+        # hybrid's 0.64–0.67).
+        form = _form(auto_vector) if rms_v <= rms_s else "scalar"
     form = _form(form)
 
     fh = np.hypot(f[:, 0], f[:, 1])
