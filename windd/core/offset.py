@@ -138,7 +138,7 @@ class OffsetState:
     updates: int
 
     def report(self) -> dict[str, object]:
-        """As the daemon's status and ``windd replay``'s metrics.json give it: ``b_n`` (N,
+        """As the daemon's status and ``windd replay``'s offset.json give it: ``b_n`` (N,
         map frame x, y), ``sd_n`` its 1-σ per axis (N), ``learning``, ``updates``."""
         return {"b_n": [round(x, 4) for x in self.b],
                 "sd_n": [round(math.sqrt(max(self.cov[i][i], 0.0)), 4) for i in (0, 1)],
