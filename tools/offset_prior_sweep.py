@@ -58,9 +58,10 @@ from sigma_coverage import horizontal_coverage  # noqa: E402
 from windd.cli import single_blas_thread  # noqa: E402
 from windd.config import load_vehicle  # noqa: E402
 from windd.core.modes import FORMS  # noqa: E402
+from windd.core.observer import G0  # noqa: E402
 
 IMUS = ("own", "poor")
-MG_M_S2 = 9.80665e-3
+MG_M_S2 = 1e-3 * G0
 """One milli-g in m/s²."""
 
 

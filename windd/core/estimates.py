@@ -109,6 +109,11 @@ class EstimatorParams:
             raise ValueError("wind_h_max_m_s and wind_v_max_m_s must be > 0, got "
                              f"{self.wind_h_max_m_s!r}, {self.wind_v_max_m_s!r}")
 
+    @property
+    def learns_offset(self) -> bool:
+        """Whether the in-flight offset filter learns (``offset`` set and enabled)."""
+        return bool(self.offset is not None and self.offset.enabled)
+
 
 @dataclass(frozen=True, slots=True)
 class Estimate:

@@ -82,7 +82,7 @@ def offset_record(est: EstimateBatch, params: EstimatorParams, mass_kg: float
     if est.offset is None:
         return None
     rec = est.offset.report()
-    rec["enabled"] = bool(params.offset is not None and params.offset.enabled)
+    rec["enabled"] = params.learns_offset
     rec["b_m_s2"] = [round(x / mass_kg, 5) for x in est.offset.b]
     return rec
 

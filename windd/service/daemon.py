@@ -270,8 +270,7 @@ class Daemon:
         """The force offset in use: what was learnt in flight or trimmed (N, map frame),
         its 1-σ, whether the heading turned enough to learn, and the updates so far."""
         return {**self.estimator.offset_state().report(),
-                "enabled": bool(self.estimator.params.offset is not None
-                                and self.estimator.params.offset.enabled)}
+                "enabled": self.estimator.params.learns_offset}
 
     def status_text(self) -> str:
         e = self.latest.estimate
