@@ -78,5 +78,7 @@ bias_trim:                    # online trim of the zero-airspeed force bias (iss
   settle_s: 3.0               # (or MAV_CMD_USER_1 to component 191: param1 1 start, 0 finish,
   max_speed_m_s: 0.3          # -1 revert). Refused: ground speed above max_speed_m_s, force
   max_force_sd_n: 0.5         # SD above max_force_sd_n (gusts), |trim| beyond bound_n (x, y
-  bound_n: [1.0, 1.0, 2.5]    # heading frame; z; N: recalibrate instead). Each trim is
-  command: 31010              # measured against the calibrated model; revert goes back to it.
+  bound_n: null               # map frame; z; N: recalibrate instead; null: 5 SDs of the
+                              # vehicle file's offset prior, at least [1.0, 1.0, 2.5]). Each
+  command: 31010              # trim is measured against the calibrated model; revert goes
+                              # back to it.

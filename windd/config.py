@@ -200,8 +200,9 @@ class OffsetLearningConfig:
     """How fast the wind may change, m/s per √s (turbulence: about σ·√(2/T))."""
     offset_walk_n: float = field(default=0.001, metadata={"min": 0, "max": 1})
     """How fast the offset may drift, N per √s."""
-    bound_n: float = field(default=0.6, metadata={"gt": 0, "max": 50})
-    """Largest offset per axis (N)."""
+    bound_n: float | None = field(default=None, metadata={"gt": 0, "max": 50})
+    """Largest offset per axis (N); unset: five SDs of the ``uncertainty`` prior, at least
+    0.6 N (:attr:`windd.core.offset.OffsetParams.bound`)."""
     heading_window_s: float = field(default=60.0, metadata={"gt": 0, "max": 3600})
     min_heading_spread: float = field(default=0.5, metadata={"min": 0, "max": 1})
     """Heading spread 1 − |mean e^{iψ}| over the window from which the offset is learnt."""

@@ -76,6 +76,35 @@ def test_the_offset_is_bounded(model) -> None:
     assert abs(bx) <= 0.2 + 1e-12 and abs(by) <= 0.2 + 1e-12   # c and g each ±0.1 N
 
 
+def test_the_default_bound_grows_with_the_prior() -> None:
+    light = OffsetParams(prior_sd_n=(0.04, 0.03))             # 1.5 mg on 2.6 kg
+    assert light.bound == pytest.approx(0.6)                   # the floor
+    heavy = OffsetParams(prior_sd_n=(1.0, 0.8))                # 4 mg on 25 kg
+    assert heavy.bound == pytest.approx(5.0)
+    tilted = OffsetParams(prior_sd_n=(0.1, 0.1), level_sd_n=(0.3, 0.0))
+    assert tilted.bound == pytest.approx(5.0 * math.hypot(0.1, 0.3))
+    assert tilted.for_force(True).bound == pytest.approx(tilted.bound)
+    assert dataclasses.replace(heavy, bound_n=0.7).bound == 0.7
+    with pytest.raises(ValueError, match="bound_n"):
+        OffsetParams(bound_n=0.0)
+
+
+def test_a_heavy_airframes_offset_is_learnt_not_clipped(model) -> None:
+    """An offset of 1.2 N (a heavy airframe's 4 σ of a 0.3 N prior): the default bound,
+    1.5 N, lets the filter learn it; the old fixed 0.6 N held it at the bound."""
+    off = (1.2 / synthetic.MASS, 0.0)
+    b = _flight(_turns(80.0, 12.0), np.array([2.0, 1.5, 0.0]), off)
+    learnt = {}
+    for bound in (None, 0.6):
+        est = WindEstimator(synthetic.params(offset=dataclasses.replace(LEARN, bound_n=bound)),
+                            model)
+        for i in range(len(b)):
+            est.step(b.row(i))
+        learnt[bound] = est.offset_state().b[0]
+    assert abs(learnt[None] - 1.2) < 0.15, learnt
+    assert learnt[0.6] < 1.2 - 0.4, learnt     # c and g each at most 0.6, g small
+
+
 def test_learning_batch_equals_streaming_through_gaps_and_reboots(model) -> None:
     yaw = _turns(120.0, 10.0)
     n = len(yaw)

@@ -65,6 +65,17 @@ def test_bound(model) -> None:
     assert r.as_dict()["measured_n"][0] == pytest.approx(r.measured_n[0])
 
 
+def test_the_default_bound_grows_with_the_vehicles_prior(model) -> None:
+    assert TrimParams().bounds(None) == (1.0, 1.0, 2.5)
+    assert TrimParams().bounds((0.1, 0.1, 0.3)) == (1.0, 1.0, 2.5)       # 1.5 mg, 6.5 kg
+    assert TrimParams().bounds((1.0, 1.0, 1.6)) == pytest.approx((5.0, 5.0, 8.0))  # 25 kg
+    assert TrimParams(bound_n=(0.5, 0.5, 2.0)).bounds((1.0, 1.0, 1.6)) == (0.5, 0.5, 2.0)
+    big = zero_airspeed_force(model) + np.array([1.8, 0.0, 0.0])
+    assert not _hover(TrimCollector(), model, big).accepted
+    heavy = _hover(TrimCollector(prior_sd_n=(1.0, 1.0, 1.6)), model, big)
+    assert heavy.accepted and heavy.trim_n[0] == pytest.approx(1.8, abs=0.03), heavy.reason
+
+
 def _turning_hover(wind: np.ndarray, offset_m_s2: tuple[float, float], seconds: float,
                    turn_deg: float, seed: int = 0) -> SampleBatch:
     """A hover that turns its heading steadily through ``turn_deg`` in a steady wind, with

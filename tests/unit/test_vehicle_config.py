@@ -1,6 +1,7 @@
 """Vehicle files: the shipped ones load; every kind of bad value names its key (exit 78)."""
 
 import copy
+import math
 from pathlib import Path
 
 import pytest
@@ -69,6 +70,7 @@ BAD = [
     ("filter.schedule_tau_s", [1, 2, 3], "filter.schedule_tau_s", "as many values"),
     ("filter.schedule_speed_m_s", [5, 1], "filter.schedule_speed_m_s", "increasing"),
     ("filter.lag_matching", "yes", "filter.lag_matching", "true or false"),
+    ("offset_learning", {"bound_n": 0}, "offset_learning.bound_n", "> 0"),
     ("extra", 1, "extra", "not a known key"),
 ]
 
@@ -141,3 +143,16 @@ def test_an_unmeasured_imu_gets_the_wide_prior_and_the_simulators_state_theirs(
     for af in ("m300", "light", "small"):
         sim = load_vehicle(ROOT / "configs" / "vehicles" / f"sim-{af}.yaml")
         assert sim.uncertainty.accel_repeat_m_s2 == pytest.approx(0.015), af
+
+
+def test_the_offset_bound_follows_the_prior_unless_the_file_sets_it(tmp_path: Path) -> None:
+    p = tmp_path / "v.yaml"
+    heavy = _set(_set(GOOD, "mass_kg", 25.0), "uncertainty", {"accel_repeat_m_s2": 0.04})
+    p.write_text(yaml.safe_dump(heavy))
+    off = load_vehicle(p).estimator_params().offset
+    assert off is not None and off.bound_n is None
+    assert off.for_force(False).bound == pytest.approx(5.0)      # the accelerometer's 1 N
+    level = 25.0 * 9.80665 * math.sin(math.radians(0.2))         # and, where it enters,
+    assert off.for_force(True).bound == pytest.approx(5.0 * math.hypot(1.0, level))  # tilt
+    p.write_text(yaml.safe_dump(_set(heavy, "offset_learning", {"bound_n": 2.0})))
+    assert load_vehicle(p).estimator_params().offset.for_force(False).bound == 2.0

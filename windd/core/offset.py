@@ -32,7 +32,9 @@ filter starts from the state before them and reads them again with the offset fr
 :data:`REREAD_PER_UPDATE` per update (never a burst in one tick), then takes over once it
 has caught up: the start of a turn teaches the offset as much as its end (a 360° yaw
 opens the gate only after about 240°).
-b is bounded to ±``bound_n`` per axis. A still-air trim or an outdoor yaw-rotation trim
+b is bounded to ±``bound_n`` per axis (by default :data:`BOUND_PRIOR_SDS` of the prior, at
+least :data:`MIN_BOUND_N`: a runaway guard that grows with the airframe's mass, never a clip
+of an offset its own prior finds plausible). A still-air trim or an outdoor yaw-rotation trim
 (:func:`solve_rotation`) sets b directly.
 
 Pure numerics: the state advances only through :meth:`OffsetFilter.update`, called by the
@@ -50,6 +52,13 @@ REREAD_PER_UPDATE = 8
 """Held readings the second copy of the filter reads again per update (module doc): at
 ≈ 0.1 ms a Kalman step, about 1 ms of a tick, and a full heading window caught up in
 ≈ 9 s of updates."""
+
+BOUND_PRIOR_SDS = 5.0
+"""The default bound on the offset, in SDs of its prior (per axis): an offset beyond it
+has probability below 1e-6 if the vehicle file states the IMU right."""
+MIN_BOUND_N = 0.6
+"""The default bound's floor (N): the bound that held on the simulator's 1.5–6.5 kg
+airframes, which stays for a light airframe or a tight prior."""
 
 
 @dataclass(frozen=True)
@@ -79,7 +88,8 @@ class OffsetParams:
     prior_sd_z_n: float = 0.3
     """SD of the vertical force offset (N): thrust-curve drift, accelerometer z offset;
     not learnt in flight (a climb rate and a vertical wind look alike), set by a trim."""
-    bound_n: float = 0.6
+    bound_n: float | None = None
+    """Largest |offset| per axis (N); None: :attr:`bound`'s default from the prior."""
     heading_window_s: float = 60.0
     min_heading_spread: float = 0.5
     meas_floor_m_s: float = 0.5
@@ -92,6 +102,8 @@ class OffsetParams:
     def __post_init__(self) -> None:
         for name in ("update_every_s", "wind_walk_m_s", "bound_n", "heading_window_s",
                      "meas_floor_m_s", "wander_tau_s"):
+            if name == "bound_n" and self.bound_n is None:
+                continue
             if not getattr(self, name) > 0:
                 raise ValueError(f"offset parameter {name} must be > 0, got "
                                  f"{getattr(self, name)!r}")
@@ -102,6 +114,17 @@ class OffsetParams:
         if not 0.0 <= self.min_heading_spread <= 1.0:
             raise ValueError(f"min_heading_spread must be in [0, 1], got "
                              f"{self.min_heading_spread!r}")
+
+    @property
+    def bound(self) -> float:
+        """The bound on |offset| per axis (N): ``bound_n``, or :data:`BOUND_PRIOR_SDS` prior
+        SDs of the constant offset with its level error (the larger axis), at least
+        :data:`MIN_BOUND_N` (4 mg on a 25 kg airframe: ±5 N, where 0.6 N would clip the
+        offset of more than half its flights)."""
+        if self.bound_n is not None:
+            return self.bound_n
+        sd = max(math.hypot(self.prior_sd_n[k], self.level_sd_n[k]) for k in range(2))
+        return max(MIN_BOUND_N, BOUND_PRIOR_SDS * sd)
 
     def for_force(self, attitude_in_force: bool) -> OffsetParams:
         """These settings for a horizontal force that does or does not contain the attitude
@@ -295,8 +318,9 @@ class OffsetFilter:
         x = x + k @ (y - h @ x)
         ikh = np.eye(6) - k @ h
         pm = ikh @ pm @ ikh.T + k @ r @ k.T               # Joseph form: any gain stays valid
-        np.clip(x[2:4], -p.bound_n, p.bound_n, out=x[2:4])
-        np.clip(x[4:6], -p.bound_n, p.bound_n, out=x[4:6])
+        bound = p.bound
+        np.clip(x[2:4], -bound, bound, out=x[2:4])
+        np.clip(x[4:6], -bound, bound, out=x[4:6])
         return x, pm
 
 

@@ -31,7 +31,7 @@ class OffsetTracker:
         self.dt_s = dt_s
         self.every = max(1, round(params.update_every_s / dt_s))
         self.filter = OffsetFilter(params)
-        self.trim = TrimCollector()
+        self.trim = TrimCollector(prior_sd_n=(*params.prior_sd_n, params.prior_sd_z_n))
         self._b0: tuple[float, float] = (0.0, 0.0)
         self._sd0: tuple[float, float] | None = None
         self._bz0 = 0.0

@@ -13,7 +13,9 @@ observer force over it and, at the finish, measures the offset one of two ways:
   (:func:`zero_airspeed_force`); right only if the air really was still.
 
 Either is checked (duration, ground speed, force steadiness for still air) and bounded (a
-trim beyond ``bound_n`` is refused: the airframe changed, recalibrate); the estimator then
+trim beyond ``bound_n`` is refused: the airframe changed, recalibrate; by default
+:data:`~windd.core.offset.BOUND_PRIOR_SDS` SDs of the vehicle's offset prior, at least
+:data:`MIN_BOUND_N`); the estimator then
 subtracts it from the force before the map (:meth:`WindEstimator.set_offset`). Pure: no
 clock, no I/O; the caller logs the :class:`TrimResult`.
 """
@@ -25,8 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from windd.core.offset import heading_range_deg, solve_rotation
+from windd.core.offset import BOUND_PRIOR_SDS, heading_range_deg, solve_rotation
 from windd.core.wind_model import WindModel
+
+MIN_BOUND_N = (1.0, 1.0, 2.5)
+"""The default trim bound's floor (N; x, y map frame; z), which the prior's
+:data:`~windd.core.offset.BOUND_PRIOR_SDS` SDs widen on a heavy airframe."""
 
 
 @dataclass(frozen=True)
@@ -38,8 +44,9 @@ class TrimParams:
     """Largest ground speed (horizontal and vertical) during the hover."""
     max_force_sd_n: float = 0.5
     """Largest SD of the observer force per axis over a still-air hover."""
-    bound_n: tuple[float, float, float] = (1.0, 1.0, 2.5)
-    """Largest |trim| per axis (x, y in the map frame; z) that is applied."""
+    bound_n: tuple[float, float, float] | None = None
+    """Largest |trim| per axis (x, y in the map frame; z) that is applied; None:
+    :meth:`bounds` from the vehicle's prior."""
     settle_s: float = 3.0
     """Discarded at the start of the mark (the observer settling after the last move)."""
     rotation_min_deg: float = 330.0
@@ -48,6 +55,17 @@ class TrimParams:
     constant wind from a body-fixed offset well (the fit's covariance says how well)."""
     rotation_min_s: float = 20.0
     """Shortest rotation trim (s, after settling): slower turns average the turbulence."""
+    def bounds(self, prior_sd_n: tuple[float, float, float] | None) -> tuple[float, ...]:
+        """The bound per axis (N): ``bound_n``, or :data:`BOUND_PRIOR_SDS` SDs of the
+        vehicle's offset prior ``prior_sd_n`` (N; x, y, z), at least :data:`MIN_BOUND_N`
+        (the floor alone without a prior)."""
+        if self.bound_n is not None:
+            return self.bound_n
+        if prior_sd_n is None:
+            return MIN_BOUND_N
+        return tuple(max(lo, BOUND_PRIOR_SDS * sd) for lo, sd in zip(MIN_BOUND_N, prior_sd_n,
+                                                                      strict=True))
+
     rotation_vertical_max_wind_m_s: float = 1.0
     """A rotation trim sets the vertical offset only when the wind it found is below this
     (m/s). In more wind the mean vertical force holds the airspeed's own vertical force
@@ -124,6 +142,8 @@ class TrimCollector:
     """Collects one marked hover at a time (see the module doc)."""
 
     params: TrimParams = field(default_factory=TrimParams)
+    prior_sd_n: tuple[float, float, float] | None = None
+    """The vehicle's offset prior (N; x, y map frame; z), for the default bound."""
     _t0_us: int | None = None
     _f: list[tuple[float, float, float]] = field(default_factory=list)
     _m: list[Measurement] = field(default_factory=list)
@@ -208,10 +228,11 @@ class TrimCollector:
             trim = np.asarray(mean) - zero
             n_eff = max(len(f) * dt_s / 0.5, 1.0)  # force samples ~0.5 s apart independent
             sd_xy = tuple(x / math.sqrt(n_eff) for x in sd)
-        over = [k for k in range(3) if abs(trim[k]) > p.bound_n[k]]
+        bound = p.bounds(self.prior_sd_n)
+        over = [k for k in range(3) if abs(trim[k]) > bound[k]]
         if over:
             return refuse("trim " + ", ".join(f"{'xyz'[k]} {trim[k]:+.2f} N" for k in over)
-                          + " beyond the bound " + ", ".join(f"±{p.bound_n[k]:g}" for k in over)
+                          + " beyond the bound " + ", ".join(f"±{bound[k]:.2g}" for k in over)
                           + " N: the airframe or its sensors changed; recalibrate")
         return TrimResult(True, tuple(float(x) for x in trim), mean, "", len(f),  # type: ignore[arg-type]
                           sd, kind, sd_xy, wind, turned,  # type: ignore[arg-type]

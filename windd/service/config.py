@@ -149,9 +149,11 @@ class BiasTrimConfig:
     """Largest ground speed during the hover."""
     max_force_sd_n: float = field(default=0.5, metadata={"gt": 0, "max": 10})
     """Largest SD of the observer force per axis (gusts: not still air)."""
-    bound_n: tuple[float, float, float] = field(default=(1.0, 1.0, 2.5),
-                                                 metadata={"gt": 0, "max": 20})
-    """Largest |trim| per axis (x, y map frame; z) applied; beyond it: recalibrate."""
+    bound_n: tuple[float, float, float] | None = field(default=None,
+                                                        metadata={"gt": 0, "max": 50})
+    """Largest |trim| per axis (x, y map frame; z) applied; beyond it: recalibrate. Unset:
+    five SDs of the vehicle file's offset prior, at least (1.0, 1.0, 2.5) N
+    (:meth:`windd.core.trim.TrimParams.bounds`)."""
     rotation_min_deg: float = field(default=330.0, metadata={"min": 90, "max": 3600})
     """Heading turned within a mark from which it is a rotation trim (any steady wind)."""
     rotation_min_s: float = field(default=20.0, metadata={"min": 5, "max": 600})
