@@ -15,9 +15,9 @@ observer force over it and, at the finish, measures the offset one of two ways:
 Either is checked (duration, ground speed, force steadiness for still air) and bounded (a
 trim beyond ``bound_n`` is refused: the airframe changed, recalibrate; by default
 :data:`~windd.core.offset.BOUND_PRIOR_SDS` SDs of the vehicle's offset prior, at least
-:data:`MIN_BOUND_N`); the estimator then
-subtracts it from the force before the map (:meth:`WindEstimator.set_offset`). Pure: no
-clock, no I/O; the caller logs the :class:`TrimResult`.
+:data:`MIN_TRIM_BOUND_N`); the estimator then subtracts it from the force before the map
+(:meth:`WindEstimator.set_offset`). Pure: no clock, no I/O; the caller logs the
+:class:`TrimResult`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import numpy as np
 from windd.core.offset import BOUND_PRIOR_SDS, heading_range_deg, solve_rotation
 from windd.core.wind_model import WindModel
 
-MIN_BOUND_N = (1.0, 1.0, 2.5)
+MIN_TRIM_BOUND_N = (1.0, 1.0, 2.5)
 """The default trim bound's floor (N; x, y map frame; z), which the prior's
 :data:`~windd.core.offset.BOUND_PRIOR_SDS` SDs widen on a heavy airframe."""
 
@@ -55,22 +55,22 @@ class TrimParams:
     constant wind from a body-fixed offset well (the fit's covariance says how well)."""
     rotation_min_s: float = 20.0
     """Shortest rotation trim (s, after settling): slower turns average the turbulence."""
-    def bounds(self, prior_sd_n: tuple[float, float, float] | None) -> tuple[float, ...]:
-        """The bound per axis (N): ``bound_n``, or :data:`BOUND_PRIOR_SDS` SDs of the
-        vehicle's offset prior ``prior_sd_n`` (N; x, y, z), at least :data:`MIN_BOUND_N`
-        (the floor alone without a prior)."""
-        if self.bound_n is not None:
-            return self.bound_n
-        if prior_sd_n is None:
-            return MIN_BOUND_N
-        return tuple(max(lo, BOUND_PRIOR_SDS * sd) for lo, sd in zip(MIN_BOUND_N, prior_sd_n,
-                                                                      strict=True))
-
     rotation_vertical_max_wind_m_s: float = 1.0
     """A rotation trim sets the vertical offset only when the wind it found is below this
     (m/s). In more wind the mean vertical force holds the airspeed's own vertical force
     (about −1.3 N at 3.5 m/s on an M300), which no turn separates from an offset, so the
     vertical offset is left at zero (``vertical_trimmed`` False)."""
+
+    def bounds(self, prior_sd_n: tuple[float, float, float] | None) -> tuple[float, ...]:
+        """The bound per axis (N): ``bound_n``, or :data:`BOUND_PRIOR_SDS` SDs of the
+        vehicle's offset prior ``prior_sd_n`` (N; x, y, z), at least
+        :data:`MIN_TRIM_BOUND_N` (the floor alone without a prior)."""
+        if self.bound_n is not None:
+            return self.bound_n
+        if prior_sd_n is None:
+            return MIN_TRIM_BOUND_N
+        return tuple(max(lo, BOUND_PRIOR_SDS * sd)
+                     for lo, sd in zip(MIN_TRIM_BOUND_N, prior_sd_n, strict=True))
 
 
 @dataclass(frozen=True)
