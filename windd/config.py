@@ -167,6 +167,12 @@ class UncertaintyConfig:
     to +62 %, and σ then covers 0.42–0.48 of the errors at ±1σ instead of 0.68
     (tools/offset_prior_sweep.py, docs/accuracy.md)."""
     thrust_repeat: float = field(default=0.005, metadata={"min": 0, "max": 0.5})
+    """Flight-to-flight repeatability of the thrust at a given rotor speed or command, as a
+    share of the hover thrust (default 0.005: flights in the calibration's air). Thrust
+    scales with air density, 1 % per 3 K or per 10 hPa, which windd does not measure: for
+    flights on another day or at another site state 0.02–0.03, or trim the vertical offset
+    in still air before the flight (docs/trim.md). It is the vertical offset's prior and so
+    σ_v's offset share (0.005 on the simulator's 6.5 kg airframe: 0.32 N, 0.11 m/s)."""
     level_error_deg: float = field(default=0.2, metadata={"min": 0, "max": 5})
     """Flight-to-flight repeatability of the attitude estimate's level (deg): a tilt error
     θ puts m g sin θ (0.2° on a 6.5 kg vehicle: 0.22 N) into a horizontal force that

@@ -93,7 +93,9 @@ uncertainty:
   # hover thrust), the attitude estimate's level (deg) and its wander within a flight.
   # 0.04 (4 mg) is for an IMU whose repeatability nobody measured; say 0.015 for a
   # thermally calibrated, warmed-up one. Too tight a value is the costly mistake: σ then
-  # trusts an offset prior the IMU does not keep (docs/trim.md).
+  # trusts an offset prior the IMU does not keep (docs/trim.md). Thrust follows air
+  # density (1 % per 3 K or 10 hPa): 0.005 is for flights in the calibration's air; say
+  # 0.02-0.03 for other days and sites, or trim the vertical in still air before flying.
   accel_repeat_m_s2: 0.04
   thrust_repeat: 0.005
   level_error_deg: 0.2
