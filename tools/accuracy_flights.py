@@ -8,10 +8,13 @@
   (:data:`TRIM_WINDOWS_S`, :data:`ROTATION_TRIM_S`; s of scenario time).
 * :func:`simulate` flies one (the simulator's offline run); :func:`load_flight` reads it as
   ``windd replay`` does, with the true wind at the vehicle on the ticks (NED m/s).
+* :func:`work_parser` and :func:`chosen` are the command line of the tools that read a
+  ``bench_accuracy.py --work`` directory again.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import shutil
 from pathlib import Path
@@ -72,6 +75,30 @@ measured on real airframes; the vehicle file then says so (``uncertainty:
 accel_repeat_m_s2``), as its user would."""
 SIM_SEED_OFFSET = {"pattern-steady-wind-fast": 1000}
 """Scenarios flown with seed + this: a separate flight, not the same draw as the others."""
+
+
+def work_parser(doc: str | None) -> argparse.ArgumentParser:
+    """The options of a tool that reads a ``bench_accuracy.py --work`` directory again:
+    ``--work``, ``--airframes``, ``--scenarios`` (validation scenarios) and ``--jobs``;
+    ``doc`` its help text."""
+    ap = argparse.ArgumentParser(description=doc,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--work", type=Path, required=True,
+                    help="a tools/bench_accuracy.py --work directory (flights and models)")
+    ap.add_argument("--airframes", default=",".join(AIRFRAMES))
+    ap.add_argument("--scenarios", default=",".join(VALIDATION))
+    ap.add_argument("--jobs", type=int, default=2)
+    return ap
+
+
+def chosen(ap: argparse.ArgumentParser, args: argparse.Namespace
+           ) -> tuple[list[str], list[str]]:
+    """The airframes and scenarios ``args`` asked for (a usage error naming the flag for any
+    the benchmark does not fly)."""
+    airframes, scenarios = args.airframes.split(","), args.scenarios.split(",")
+    if set(airframes) - set(AIRFRAMES) or set(scenarios) - set(VALIDATION):
+        ap.error(f"choose --airframes from {AIRFRAMES}, --scenarios from {VALIDATION}")
+    return airframes, scenarios
 
 
 def airframe_dir(work: Path, airframe: str) -> Path:

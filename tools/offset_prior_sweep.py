@@ -28,7 +28,6 @@ Prints a table, then one JSON line: {airframe: {imu: {stated mg: {scenario: figu
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -42,13 +41,13 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 import offset_figures  # noqa: E402
 from accuracy_flights import (  # noqa: E402
-    AIRFRAMES,
     POOR_IMU,
-    VALIDATION,
     VEHICLES,
     airframe_dir,
+    chosen,
     load_flight,
     stated_imu_vehicle,
+    work_parser,
 )
 from accuracy_rows import COMPARED_ROW, SIGMA_ROW, WINDD_ROWS, RowSpec, windd_estimates  # noqa: E402
 from accuracy_scoring import scored, vehicle_ticks  # noqa: E402
@@ -110,26 +109,18 @@ def case(work: str, airframe: str, imu: str, stated_mg: float, scenarios: list[s
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--work", type=Path, required=True,
-                    help="a tools/bench_accuracy.py --work directory (flights and models)")
-    ap.add_argument("--airframes", default=",".join(AIRFRAMES))
+    ap = work_parser(__doc__)
     ap.add_argument("--imus", default=",".join(IMUS), help=f"subset of {','.join(IMUS)}")
     ap.add_argument("--stated-mg", default="1.5,4",
                     help="repeatabilities the vehicle file states, mg per axis")
-    ap.add_argument("--scenarios", default=",".join(VALIDATION))
     ap.add_argument("--form", default=WINDD_ROWS[COMPARED_ROW][0], choices=FORMS,
                     help="the map's form (default the shipped row's, the one windd calibrate "
                          "--form auto picks unless scalar wins)")
-    ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
-    airframes, imus = a.airframes.split(","), a.imus.split(",")
-    scenarios = a.scenarios.split(",")
-    if set(airframes) - set(AIRFRAMES) or set(imus) - set(IMUS) or set(scenarios) - set(
-            VALIDATION):
-        ap.error(f"choose airframes from {AIRFRAMES}, imus from {IMUS}, scenarios from "
-                 f"{VALIDATION}")
+    airframes, scenarios = chosen(ap, a)
+    imus = a.imus.split(",")
+    if set(imus) - set(IMUS):
+        ap.error(f"--imus: choose from {IMUS}, got {a.imus!r}")
     try:
         stated = [float(x) for x in a.stated_mg.split(",")]
     except ValueError:

@@ -29,7 +29,6 @@ Prints a table, then one JSON line: {airframe: {scenario: figures}}.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -40,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from accuracy_flights import AIRFRAMES, VALIDATION, VEHICLES, airframe_dir, load_flight  # noqa: E402
+from accuracy_flights import VEHICLES, airframe_dir, chosen, load_flight, work_parser  # noqa: E402
 from accuracy_rows import COMPARED_ROW, SIGMA_ROW, WINDD_ROWS, RowSpec, windd_estimates  # noqa: E402
 from accuracy_scoring import vehicle_ticks  # noqa: E402
 from bench_common import die_with_parent, report  # noqa: E402
@@ -112,17 +111,9 @@ def scenario(work: str, airframe: str, sc: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--work", type=Path, required=True,
-                    help="a tools/bench_accuracy.py --work directory (flights and models)")
-    ap.add_argument("--airframes", default=",".join(AIRFRAMES))
-    ap.add_argument("--scenarios", default=",".join(VALIDATION))
-    ap.add_argument("--jobs", type=int, default=2)
+    ap = work_parser(__doc__)
     a = ap.parse_args(argv)
-    airframes, scenarios = a.airframes.split(","), a.scenarios.split(",")
-    if set(airframes) - set(AIRFRAMES) or set(scenarios) - set(VALIDATION):
-        ap.error(f"choose --airframes from {AIRFRAMES}, --scenarios from {VALIDATION}")
+    airframes, scenarios = chosen(ap, a)
     keys = [(af, sc) for af in airframes for sc in scenarios]
     with ProcessPoolExecutor(a.jobs, initializer=die_with_parent) as pool:
         futs = {k: pool.submit(scenario, str(a.work), *k) for k in keys}
