@@ -166,6 +166,14 @@ def test_replay_reports_the_offset_it_learnt_as_streaming_leaves_it(vehicle, mod
     assert json.loads((tmp_path / "offset.json").read_text()) == rec
     line = offset_line(rec)
     assert "learnt in" in line and f"{rec['b_n'][0]:+.3f}" in line
+    assert not rec["at_bound"] and "BOUND" not in line
+    # a bound below the offset holds it there, and the line says so
+    tight = dataclasses.replace(vehicle, offset_learning=dataclasses.replace(
+        vehicle.offset_learning, bound_n=0.1))
+    clipped = replay(log, tight, model).offset
+    assert clipped["at_bound"] and clipped["bound_n"] == 0.1
+    assert abs(clipped["b_n"][0]) <= 0.2 + 1e-9            # flight constant and wander
+    assert "AT ITS BOUND ±0.1 N" in offset_line(clipped)
     # the heading held: nothing learnt, and the line says why
     held = replay(dataclasses.replace(log, att_q=np.tile(b.q[0], (n, 1))), vehicle, model)
     assert held.offset["updates"] == 0

@@ -140,3 +140,30 @@ def test_phase_lock_moves_ticks_just_after_the_bursts():
     for k in range(500):
         p.arrival(10.0 + k * 0.02 + 0.0073, 10.0 + shift)
     assert p.advice() == 0.0
+
+
+def test_the_daemon_warns_once_when_the_offset_reaches_its_bound(tmp_path) -> None:
+    from structlog.testing import capture_logs
+
+    from tests.service.harness import MODEL, VEHICLE
+    from windd.service.config import load_daemon_config
+    from windd.service.daemon import Daemon
+
+    cfg = tmp_path / "windd.yaml"
+    cfg.write_text(f"vehicle: {VEHICLE}\nmodel: {MODEL}\nautopilot: {{url: 'tcp:127.0.0.1:9'}}\n")
+    d = Daemon(load_daemon_config(cfg))
+    filt = d.estimator._off.filter
+    bound = filt.params.bound
+    with capture_logs() as logs:
+        d._warn_offset_at_bound()                       # nothing learnt: no warning
+        filt.x[2] = bound                               # held at the bound
+        d._warn_offset_at_bound()
+        d._warn_offset_at_bound()                       # once, not every report
+        filt.x[2] = 0.5 * bound
+        d._warn_offset_at_bound()
+        filt.x[3] = -bound                              # reached again: warned again
+        d._warn_offset_at_bound()
+    warned = [e for e in logs if e["event"] == "offset_at_bound"]
+    assert len(warned) == 2 and all(e["log_level"] == "warning" for e in warned)
+    assert warned[0]["bound_n"] == round(bound, 3) and "accel_repeat_m_s2" in warned[0]["hint"]
+    assert d.snapshot()["offset"]["at_bound"] is True

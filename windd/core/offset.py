@@ -153,19 +153,26 @@ def attitude_enters_force(frame: str, horizontal_input: str) -> bool:
 @dataclass(frozen=True)
 class OffsetState:
     """The offset estimate b (N, map frame x and y), its covariance (2 × 2, N²), whether the
-    heading spread lets it learn now, and how many updates have moved it."""
+    heading spread lets it learn now, how many updates have moved it, the bound (N per
+    axis, :attr:`OffsetParams.bound`) and whether a part of b (its flight constant or its
+    wander) sits at the bound: the filter wanted more, its covariance does not know it was
+    held, and the airframe's offset is beyond what its prior allows."""
 
     b: tuple[float, float]
     cov: tuple[tuple[float, float], tuple[float, float]]
     learning: bool
     updates: int
+    bound_n: float = math.inf
+    at_bound: bool = False
 
     def report(self) -> dict[str, object]:
         """As the daemon's status and ``windd replay``'s offset.json give it: ``b_n`` (N,
-        map frame x, y), ``sd_n`` its 1-σ per axis (N), ``learning``, ``updates``."""
+        map frame x, y), ``sd_n`` its 1-σ per axis (N), ``learning``, ``updates``,
+        ``bound_n`` and ``at_bound``."""
         return {"b_n": [round(x, 4) for x in self.b],
                 "sd_n": [round(math.sqrt(max(self.cov[i][i], 0.0)), 4) for i in (0, 1)],
-                "learning": self.learning, "updates": self.updates}
+                "learning": self.learning, "updates": self.updates,
+                "bound_n": round(self.bound_n, 4), "at_bound": self.at_bound}
 
 
 _Reading = tuple[np.ndarray, np.ndarray, np.ndarray, float, float]
@@ -243,9 +250,11 @@ class OffsetFilter:
 
     def state(self) -> OffsetState:
         c = self.cov_b
+        bound = self.params.bound
         return OffsetState(self.b, ((float(c[0, 0]), float(c[0, 1])),
                                     (float(c[1, 0]), float(c[1, 1]))),
-                           self.learning, self.n_learnt)
+                           self.learning, self.n_learnt, bound,
+                           bool(np.abs(self.x[2:6]).max() >= bound * (1.0 - 1e-12)))
 
     def update(self, rows: np.ndarray, y: np.ndarray, jac: np.ndarray, meas_sd_m_s: float,
                elapsed_s: float) -> None:

@@ -121,6 +121,7 @@ class Daemon:
         self.lock = VehicleLock(cfg.autopilot.system_id, cfg.autopilot.component_id)
         self.target_component = cfg.autopilot.component_id or 1
         self.autopilot_type: int | None = None
+        self.offset_at_bound = False
         self.signing_rejected: Counter[tuple[int, str]] = Counter()
         """Frames refused by signing, per (sending system id, "bad signature"|"unsigned")."""
         self.notifier = notifier or Notifier()
@@ -303,7 +304,19 @@ class Daemon:
                 return
             self._log_stalls()
             self.log.info("counters", **self.snapshot())
+            self._warn_offset_at_bound()
             self.notifier.status(self.status_text())
+
+    def _warn_offset_at_bound(self) -> None:
+        """One warning each time the learnt force offset reaches its bound."""
+        off = self.estimator.offset_state()
+        if off.at_bound and not self.offset_at_bound:
+            self.log.warning("offset_at_bound", b_n=[round(x, 3) for x in off.b],
+                             bound_n=round(off.bound_n, 3),
+                             hint="the airframe's force offset is larger than its vehicle "
+                                  "file's uncertainty allows: state a larger "
+                                  "accel_repeat_m_s2, or recalibrate")
+        self.offset_at_bound = off.at_bound
 
     async def _watch_rejections(self, stop: asyncio.Event) -> None:
         """Every CHECK_S: warn (rate-limited) when a kind of rejected frame spikes."""
