@@ -93,11 +93,16 @@ def work_parser(doc: str | None) -> argparse.ArgumentParser:
 
 def chosen(ap: argparse.ArgumentParser, args: argparse.Namespace
            ) -> tuple[list[str], list[str]]:
-    """The airframes and scenarios ``args`` asked for (a usage error naming the flag for any
-    the benchmark does not fly)."""
+    """The airframes and scenarios ``args`` asked for (a usage error naming the flag and the
+    values the benchmark does not fly)."""
     airframes, scenarios = args.airframes.split(","), args.scenarios.split(",")
-    if set(airframes) - set(AIRFRAMES) or set(scenarios) - set(VALIDATION):
-        ap.error(f"choose --airframes from {AIRFRAMES}, --scenarios from {VALIDATION}")
+    for flag, asked, known in (("--airframes", airframes, AIRFRAMES),
+                               ("--scenarios", scenarios, VALIDATION)):
+        if bad := sorted(set(asked) - set(known)):
+            ap.error(f"{flag}: {', '.join(bad)} not among {', '.join(known)}")
+    if not any(any(airframe_dir(args.work, af).glob("seed*")) for af in airframes):
+        ap.error(f"--work: no seed* directories of {', '.join(airframes)} in {args.work} "
+                 f"(a tools/bench_accuracy.py --work directory)")
     return airframes, scenarios
 
 

@@ -117,7 +117,6 @@ def main(argv: list[str] | None = None) -> int:
                     help="the map's form (default the shipped row's, the one windd calibrate "
                          "--form auto picks unless scalar wins)")
     a = ap.parse_args(argv)
-    airframes, scenarios = chosen(ap, a)
     imus = a.imus.split(",")
     if set(imus) - set(IMUS):
         ap.error(f"--imus: choose from {IMUS}, got {a.imus!r}")
@@ -127,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--stated-mg: expected comma-separated numbers, got {a.stated_mg!r}")
     if not all(math.isfinite(x) and x >= 0 for x in stated):
         ap.error(f"--stated-mg: expected finite values >= 0, got {a.stated_mg!r}")
+    airframes, scenarios = chosen(ap, a)
     keys = [(af, imu, mg) for af in airframes for imu in imus for mg in stated]
     with ProcessPoolExecutor(a.jobs, initializer=die_with_parent) as pool:
         futs = {k: pool.submit(case, str(a.work), *k, scenarios, a.form) for k in keys}

@@ -8,11 +8,12 @@ seed's validation flight; the vertical error e_z = estimate − the true wind at
 pooled over the seeds, is regressed on the two airflows a rotor disc feels along its axis
 (:func:`error_sources`):
 
-* ``a_z``: the true vertical airflow, NED (m/s; the wind minus the ground velocity, a
-  vertical gust or a climb);
-* ``disc``: the true horizontal airflow through the tilted disc, A_h · z_b,h (m/s; the
-  horizontal part of the body z axis times the horizontal airflow: what a tilt into, or
-  away from, the airflow adds to the body-z airflow the map reads).
+* ``a_z``: the vertical airflow, NED (m/s; the true wind minus the logged ground velocity:
+  a vertical gust or a climb);
+* ``disc``: the horizontal airflow through the tilted disc, A_h · z_b,h (m/s; the true wind
+  minus the logged velocity, dotted with the horizontal part of the logged attitude's body
+  z axis: what a tilt into, or away from, the airflow adds to the airflow along the rotor
+  axis).
 
 Reported per scenario: the RMS of e_z and of σ_v, the ±1σ / ±2σ vertical coverage, the
 regression's coefficients (m/s of error per m/s of airflow; 0 where the estimate follows
@@ -91,7 +92,7 @@ def scenario(work: str, airframe: str, sc: str) -> dict:
     """One airframe's scenario over every seed (module doc)."""
     single_blas_thread()
     root = airframe_dir(Path(work), airframe)
-    out_dir = root / "vertical-sources"
+    out_dir = root / "vertical-sources" / sc            # one per job: its vehicle variant
     out_dir.mkdir(parents=True, exist_ok=True)
     vpath = VEHICLES[airframe]
     vehicle = load_vehicle(vpath)

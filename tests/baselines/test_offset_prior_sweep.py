@@ -32,19 +32,20 @@ def test_pooled_figures() -> None:
     assert "low_wind" not in sweep.pooled([e1], s[:1], [])
 
 
-@pytest.mark.parametrize("args, flag", [
-    (["--stated-mg", "1.5,x"], "--stated-mg"),
-    (["--stated-mg", "-1"], "--stated-mg"),
-    (["--stated-mg", "nan"], "--stated-mg"),
-    (["--imus", "good"], "imus"),
-    (["--airframes", "nope"], "airframes"),
+@pytest.mark.parametrize("args, says", [
+    (["--stated-mg", "1.5,x"], "--stated-mg: expected comma-separated numbers"),
+    (["--stated-mg", "-1"], "--stated-mg: expected finite values"),
+    (["--stated-mg", "nan"], "--stated-mg: expected finite values"),
+    (["--imus", "good"], "--imus: choose from"),
+    (["--airframes", "nope"], "--airframes: nope not among"),
+    ([], "--work: no seed* directories"),
 ])
 def test_bad_options_are_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixture, args,
-                                      flag: str) -> None:
+                                      says: str) -> None:
     with pytest.raises(SystemExit) as ex:
         sweep.main(["--work", str(tmp_path), *args])
     assert ex.value.code == 2
-    assert flag in capsys.readouterr().err
+    assert says in capsys.readouterr().err.splitlines()[-1]
 
 
 def test_the_stated_repeatability_reaches_the_vehicle_file(tmp_path: Path) -> None:

@@ -43,10 +43,14 @@ def test_error_sources_recovers_the_coefficients() -> None:
     assert 0 < r["cover_1"] < r["cover_2"] <= 1
 
 
-@pytest.mark.parametrize("args", [["--airframes", "nope"], ["--scenarios", "outdoors"]])
+@pytest.mark.parametrize("args, says", [
+    (["--airframes", "nope"], "--airframes: nope not among"),
+    (["--scenarios", "outdoors,outdoor-hover"], "--scenarios: outdoors not among"),
+    ([], "--work: no seed* directories"),
+])
 def test_bad_options_are_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixture,
-                                      args: list[str]) -> None:
+                                      args: list[str], says: str) -> None:
     with pytest.raises(SystemExit) as ex:
         ves.main(["--work", str(tmp_path), *args])
     assert ex.value.code == 2
-    assert args[0] in capsys.readouterr().err
+    assert says in capsys.readouterr().err.splitlines()[-1]

@@ -105,6 +105,30 @@ def test_a_heavy_airframes_offset_is_learnt_not_clipped(model) -> None:
     assert learnt[0.6] < 1.2 - 0.4, learnt     # c and g each at most 0.6, g small
 
 
+def test_the_bound_is_about_the_trim_the_filter_started_from(model) -> None:
+    """A trim of 0.8 N, beyond the filter's 0.6 N bound, is kept, learning goes on from it,
+    and nothing reads as held at the bound; through a gap the trim stays the centre."""
+    off = (0.8 / synthetic.MASS, 0.0)
+    b = _flight(_turns(80.0, 12.0), np.array([2.0, 1.5, 0.0]), off)
+    tt = b.time_us.copy()
+    tt[2000:] += 1_500_000                                   # a gap keeps the offset
+    b = dataclasses.replace(b, time_us=tt)
+    est = WindEstimator(synthetic.params(offset=dataclasses.replace(LEARN, bound_n=0.6)),
+                        model)
+    est.set_offset((0.8, 0.0, 0.0), (0.05, 0.05))
+    for i in range(len(b)):
+        est.step(b.row(i))
+    st = est.offset_state()
+    assert st.updates > 50 and abs(st.b[0] - 0.8) < 0.1 and not st.at_bound, st
+    assert st.bound_n == 0.6
+    # the same flight learnt from zero under a 0.3 N bound: held there, and it says so
+    low = WindEstimator(synthetic.params(offset=dataclasses.replace(LEARN, bound_n=0.3)),
+                        model)
+    for i in range(len(b)):
+        low.step(b.row(i))
+    assert low.offset_state().at_bound
+
+
 def test_learning_batch_equals_streaming_through_gaps_and_reboots(model) -> None:
     yaw = _turns(120.0, 10.0)
     n = len(yaw)

@@ -32,9 +32,11 @@ filter starts from the state before them and reads them again with the offset fr
 :data:`REREAD_PER_UPDATE` per update (never a burst in one tick), then takes over once it
 has caught up: the start of a turn teaches the offset as much as its end (a 360° yaw
 opens the gate only after about 240°).
-b is bounded to ±``bound_n`` per axis (by default :data:`BOUND_PRIOR_SDS` of the prior, at
-least :data:`MIN_BOUND_N`: a runaway guard that grows with the airframe's mass, never a clip
-of an offset its own prior finds plausible). A still-air trim or an outdoor yaw-rotation trim
+b moves at most ``bound_n`` per axis from where the filter started (zero, or the last
+trim's offset; the wander g at most ``bound_n`` from zero); by default
+:data:`BOUND_PRIOR_SDS` SDs of the prior, at least :data:`MIN_BOUND_N`: a runaway guard that
+grows with the airframe's mass, never a clip of an offset its own prior finds plausible.
+A still-air trim or an outdoor yaw-rotation trim
 (:func:`solve_rotation`) sets b directly.
 
 Pure numerics: the state advances only through :meth:`OffsetFilter.update`, called by the
@@ -89,7 +91,8 @@ class OffsetParams:
     """SD of the vertical force offset (N): thrust-curve drift, accelerometer z offset;
     not learnt in flight (a climb rate and a vertical wind look alike), set by a trim."""
     bound_n: float | None = None
-    """Largest |offset| per axis (N); None: :attr:`bound`'s default from the prior."""
+    """Farthest the offset moves per axis from where it started (N, module doc); None:
+    :attr:`bound`'s default from the prior."""
     heading_window_s: float = 60.0
     min_heading_spread: float = 0.5
     meas_floor_m_s: float = 0.5
@@ -117,10 +120,11 @@ class OffsetParams:
 
     @property
     def bound(self) -> float:
-        """The bound on |offset| per axis (N): ``bound_n``, or :data:`BOUND_PRIOR_SDS` prior
-        SDs of the constant offset with its level error (the larger axis), at least
+        """The bound per axis (N, module doc): ``bound_n``, or :data:`BOUND_PRIOR_SDS`
+        prior SDs of the constant offset with its level error (the larger axis), at least
         :data:`MIN_BOUND_N` (4 mg on a 25 kg airframe: ±5 N, where 0.6 N would clip the
-        offset of more than half its flights)."""
+        offset of more than half its flights). Of these params: the filter's are
+        :meth:`for_force`'s, whose prior holds the level error only where it enters."""
         if self.bound_n is not None:
             return self.bound_n
         sd = max(math.hypot(self.prior_sd_n[k], self.level_sd_n[k]) for k in range(2))
@@ -155,15 +159,16 @@ class OffsetState:
     """The offset estimate b (N, map frame x and y), its covariance (2 × 2, N²), whether the
     heading spread lets it learn now, how many updates have moved it, the bound (N per
     axis, :attr:`OffsetParams.bound`) and whether a part of b (its flight constant or its
-    wander) sits at the bound: the filter wanted more, its covariance does not know it was
-    held, and the airframe's offset is beyond what its prior allows."""
+    wander) sits at the bound, away from where the filter started: the filter wanted more,
+    its covariance does not know it was held, and the airframe's offset is beyond what its
+    prior allows."""
 
     b: tuple[float, float]
     cov: tuple[tuple[float, float], tuple[float, float]]
     learning: bool
     updates: int
-    bound_n: float = math.inf
-    at_bound: bool = False
+    bound_n: float
+    at_bound: bool
 
     def report(self) -> dict[str, object]:
         """As the daemon's status and ``windd replay``'s offset.json give it: ``b_n`` (N,
@@ -182,7 +187,7 @@ _Reading = tuple[np.ndarray, np.ndarray, np.ndarray, float, float]
 class OffsetFilter:
     """The joint wind / offset Kalman filter (module doc). ``dt_s``: the tick."""
 
-    __slots__ = ("_c", "_held", "_reread", "_s", "_shadow", "_snap", "_w", "learning",
+    __slots__ = ("_c", "_held", "_reread", "_s", "_shadow", "_snap", "_w", "b0", "learning",
                  "n_learnt", "p", "params", "x")
 
     def __init__(self, params: OffsetParams):
@@ -196,6 +201,7 @@ class OffsetFilter:
         sd = self.params.prior_sd_n if sd_n is None else sd_n
         g = self.params.wander_sd_n
         self.x = np.array([math.nan, math.nan, b[0], b[1], 0.0, 0.0])
+        self.b0 = np.array([b[0], b[1], 0.0, 0.0])   # where c and g start: the bound's centre
         self.p = np.diag([0.0, 0.0, sd[0] ** 2, sd[1] ** 2, g[0] ** 2, g[1] ** 2])
         self._c = self._s = self._w = 0.0
         self.learning = False
@@ -243,6 +249,7 @@ class OffsetFilter:
     def keep_offset(self, other: OffsetFilter) -> None:
         """Take ``other``'s offset state (c, g and their covariance), forget the wind."""
         self.x[2:] = other.x[2:]
+        self.b0 = other.b0.copy()
         self.p[:] = 0.0
         self.p[2:, 2:] = other.p[2:, 2:]
         self.n_learnt = other.n_learnt
@@ -254,7 +261,7 @@ class OffsetFilter:
         return OffsetState(self.b, ((float(c[0, 0]), float(c[0, 1])),
                                     (float(c[1, 0]), float(c[1, 1]))),
                            self.learning, self.n_learnt, bound,
-                           bool(np.abs(self.x[2:6]).max() >= bound * (1.0 - 1e-12)))
+                           bool(np.abs(self.x[2:6] - self.b0).max() >= bound * (1.0 - 1e-12)))
 
     def update(self, rows: np.ndarray, y: np.ndarray, jac: np.ndarray, meas_sd_m_s: float,
                elapsed_s: float) -> None:
@@ -328,8 +335,7 @@ class OffsetFilter:
         ikh = np.eye(6) - k @ h
         pm = ikh @ pm @ ikh.T + k @ r @ k.T               # Joseph form: any gain stays valid
         bound = p.bound
-        np.clip(x[2:4], -bound, bound, out=x[2:4])
-        np.clip(x[4:6], -bound, bound, out=x[4:6])
+        np.clip(x[2:6], self.b0 - bound, self.b0 + bound, out=x[2:6])
         return x, pm
 
 

@@ -54,7 +54,7 @@ class OffsetTracker:
             self.bz = self._bz0
         else:
             kept = OffsetFilter(self.params)
-            kept.x, kept.p, kept.n_learnt = f.x.copy(), f.p.copy(), f.n_learnt
+            kept.x, kept.p, kept.n_learnt, kept.b0 = f.x.copy(), f.p.copy(), f.n_learnt, f.b0.copy()
             f.reset()
             f.keep_offset(kept)
         self.jac: np.ndarray | None = None

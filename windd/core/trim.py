@@ -232,7 +232,7 @@ class TrimCollector:
         over = [k for k in range(3) if abs(trim[k]) > bound[k]]
         if over:
             return refuse("trim " + ", ".join(f"{'xyz'[k]} {trim[k]:+.2f} N" for k in over)
-                          + " beyond the bound " + ", ".join(f"±{bound[k]:.2g}" for k in over)
+                          + " beyond the bound " + ", ".join(f"±{bound[k]:.2f}" for k in over)
                           + " N: the airframe or its sensors changed; recalibrate")
         return TrimResult(True, tuple(float(x) for x in trim), mean, "", len(f),  # type: ignore[arg-type]
                           sd, kind, sd_xy, wind, turned,  # type: ignore[arg-type]

@@ -68,4 +68,5 @@ class TrimController:
         st = self.estimator.offset_state()
         return {"marking": self.marking, "applied": self.applied,
                 "offset_n": list(st.b), "offset_learning": st.learning,
-                "offset_updates": st.updates}
+                "offset_updates": st.updates, "offset_bound_n": st.bound_n,
+                "offset_at_bound": st.at_bound}
