@@ -30,6 +30,7 @@ import json
 import sys
 from pathlib import Path
 
+from windd.core.offset import AT_BOUND_HINT
 from windd.pipeline.errors import EX_DATAERR, EX_NOINPUT, InputDataError
 
 EX_USAGE = 2
@@ -44,10 +45,8 @@ def offset_line(rec: dict) -> str:
         how = f"learnt in {rec['updates']} updates"
     else:
         how = "not learnt: the heading never turned enough"
-    if rec.get("at_bound"):
-        how += (f"; AT ITS BOUND ±{rec['bound_n']:g} N: the airframe's offset is larger than "
-                f"its vehicle file's uncertainty allows (state a larger accel_repeat_m_s2, "
-                f"or recalibrate)")
+    if rec["at_bound"]:
+        how += f"; AT ITS BOUND ±{rec['bound_n']:g} N: {AT_BOUND_HINT}"
     return (f"force offset at the end: ({bx:+.3f} ± {sx:.3f}, {by:+.3f} ± {sy:.3f}) N, "
             f"{how}")
 

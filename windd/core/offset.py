@@ -61,6 +61,15 @@ has probability below 1e-6 if the vehicle file states the IMU right."""
 MIN_BOUND_N = 0.6
 """The default bound's floor (N): the bound that held on the simulator's 1.5–6.5 kg
 airframes, which stays for a light airframe or a tight prior."""
+AT_BOUND_HINT = ("the airframe's force offset is larger than its vehicle file's uncertainty "
+                 "allows: state a larger accel_repeat_m_s2, or recalibrate")
+"""What to do about an offset held at its bound (replay's line, the daemon's warning)."""
+
+
+def bound_from_prior(sd_n: float, floor_n: float) -> float:
+    """A default bound (N): :data:`BOUND_PRIOR_SDS` SDs ``sd_n`` of a prior, at least
+    ``floor_n`` (the offset filter's and the trim's)."""
+    return max(floor_n, BOUND_PRIOR_SDS * sd_n)
 
 
 @dataclass(frozen=True)
@@ -128,7 +137,7 @@ class OffsetParams:
         if self.bound_n is not None:
             return self.bound_n
         sd = max(math.hypot(self.prior_sd_n[k], self.level_sd_n[k]) for k in range(2))
-        return max(MIN_BOUND_N, BOUND_PRIOR_SDS * sd)
+        return bound_from_prior(sd, MIN_BOUND_N)
 
     def for_force(self, attitude_in_force: bool) -> OffsetParams:
         """These settings for a horizontal force that does or does not contain the attitude

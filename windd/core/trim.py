@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from windd.core.offset import BOUND_PRIOR_SDS, heading_range_deg, solve_rotation
+from windd.core.offset import bound_from_prior, heading_range_deg, solve_rotation
 from windd.core.wind_model import WindModel
 
 MIN_TRIM_BOUND_N = (1.0, 1.0, 2.5)
@@ -62,14 +62,15 @@ class TrimParams:
     vertical offset is left at zero (``vertical_trimmed`` False)."""
 
     def bounds(self, prior_sd_n: tuple[float, float, float] | None) -> tuple[float, ...]:
-        """The bound per axis (N): ``bound_n``, or :data:`BOUND_PRIOR_SDS` SDs of the
-        vehicle's offset prior ``prior_sd_n`` (N; x, y, z), at least
-        :data:`MIN_TRIM_BOUND_N` (the floor alone without a prior)."""
+        """The bound per axis (N): ``bound_n``, or
+        :func:`~windd.core.offset.bound_from_prior` of the vehicle's offset prior
+        ``prior_sd_n`` (N; x, y, z) with :data:`MIN_TRIM_BOUND_N` as the floor (the floor
+        alone without a prior)."""
         if self.bound_n is not None:
             return self.bound_n
         if prior_sd_n is None:
             return MIN_TRIM_BOUND_N
-        return tuple(max(lo, BOUND_PRIOR_SDS * sd)
+        return tuple(bound_from_prior(sd, lo)
                      for lo, sd in zip(MIN_TRIM_BOUND_N, prior_sd_n, strict=True))
 
 

@@ -49,6 +49,7 @@ import numpy as np
 from windd.config import VehicleConfig, load_vehicle
 from windd.core.alignment import TickAligner
 from windd.core.estimator import Estimate, WindEstimator
+from windd.core.offset import AT_BOUND_HINT
 from windd.mavlink.decode import MavlinkDecoder
 from windd.mavlink.dialect import MAV_CMD_EXTERNAL_WIND_ESTIMATE, dialect, loaded_from
 from windd.model_file import load_model
@@ -312,10 +313,7 @@ class Daemon:
         off = self.estimator.offset_state()
         if off.at_bound and not self.offset_at_bound:
             self.log.warning("offset_at_bound", b_n=[round(x, 3) for x in off.b],
-                             bound_n=round(off.bound_n, 3),
-                             hint="the airframe's force offset is larger than its vehicle "
-                                  "file's uncertainty allows: state a larger "
-                                  "accel_repeat_m_s2, or recalibrate")
+                             bound_n=round(off.bound_n, 3), hint=AT_BOUND_HINT)
         self.offset_at_bound = off.at_bound
 
     async def _watch_rejections(self, stop: asyncio.Event) -> None:
