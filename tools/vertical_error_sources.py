@@ -23,7 +23,10 @@ flight's mean e_z.
 Usage::
 
     python tools/vertical_error_sources.py --work /tmp/ba5 [--airframes m300,light]
-        [--scenarios outdoor-circle,…] [--jobs 2]
+        [--scenarios outdoor-circle,…] [--jobs 2] [--model model.npz] [--seeds 0,1]
+
+``--model`` reads another model file of each seed directory (one calibrated with other
+flags, e.g. ``windd calibrate --vertical-axis body``); ``--seeds`` scores only those seeds.
 
 Prints a table, then one JSON line: {airframe: {scenario: figures}}.
 """
@@ -88,36 +91,48 @@ def error_sources(ez: np.ndarray, a_z: np.ndarray, disc: np.ndarray, sigma_v: np
             "residual": float(np.sqrt(np.mean(res**2)))}
 
 
-def scenario(work: str, airframe: str, sc: str) -> dict:
-    """One airframe's scenario over every seed (module doc)."""
+def scenario(work: str, airframe: str, sc: str, model: str = "model.npz",
+             seeds: list[int] | None = None) -> dict:
+    """One airframe's scenario over every seed (or ``seeds``) with each seed's ``model``
+    file (module doc)."""
     single_blas_thread()
     root = airframe_dir(Path(work), airframe)
-    out_dir = root / "vertical-sources" / sc            # one per job: its vehicle variant
+    out_dir = root / "vertical-sources" / f"{sc}-{model}"   # one per job: its vehicle variant
     out_dir.mkdir(parents=True, exist_ok=True)
     vpath = VEHICLES[airframe]
     vehicle = load_vehicle(vpath)
     spec = RowSpec(SIGMA_ROW, "tunnel", WINDD_ROWS[COMPARED_ROW][0], learning=True)
-    cols, means = [], []
-    for seed_dir in sorted(root.glob("seed*")):
+    cols, means, eh = [], [], []
+    dirs = sorted(root.glob("seed*")) if seeds is None else [root / f"seed{k}" for k in seeds]
+    for seed_dir in dirs:
         f = load_flight(vehicle, seed_dir / sc)
-        e = windd_estimates(vpath, seed_dir / "model.npz", f, spec, out_dir)
+        e = windd_estimates(vpath, seed_dir / model, f, spec, out_dir)
         sel = vehicle_ticks(sc, f, e)
         air = f.wind_true - np.asarray(f.batch.vel_n, float)
         ez = e.wind[:, 2] - f.wind_true[:, 2]
         cols.append(np.c_[ez, air[:, 2], disc_flow(f.batch.q, air), e.sigma_v][sel])
+        eh.append((e.wind[:, :2] - f.wind_true[:, :2])[sel])
         means.append(float(np.nanmean(ez[sel])))
     out = error_sources(*np.concatenate(cols).T)
     out["flight_mean"] = means
+    out["err_h"] = float(np.sqrt(np.mean(np.concatenate(eh) ** 2)))
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = work_parser(__doc__)
+    ap.add_argument("--model", default="model.npz",
+                    help="the model file of each seed directory to score")
+    ap.add_argument("--seeds", default=None, help="comma-separated seeds (default: all)")
     a = ap.parse_args(argv)
     airframes, scenarios = chosen(ap, a)
+    try:
+        seeds = None if a.seeds is None else [int(x) for x in a.seeds.split(",")]
+    except ValueError:
+        ap.error(f"--seeds: expected comma-separated integers, got {a.seeds!r}")
     keys = [(af, sc) for af in airframes for sc in scenarios]
     with ProcessPoolExecutor(a.jobs, initializer=die_with_parent) as pool:
-        futs = {k: pool.submit(scenario, str(a.work), *k) for k in keys}
+        futs = {k: pool.submit(scenario, str(a.work), *k, a.model, seeds) for k in keys}
         done = {k: f.result() for k, f in futs.items()}
     out: dict = {}
     rows = []
@@ -125,7 +140,8 @@ def main(argv: list[str] | None = None) -> int:
         out.setdefault(af, {})[sc] = r
         c, k = r["coef"], r["corr"]
         rows.append((f"{af} {sc}", f"{r['err']:.3f} / {r['sigma']:.3f}",
-                     f"m/s (e_z / σ_v RMS); ±1σ {r['cover_1']:.2f}, ±2σ {r['cover_2']:.2f}; "
+                     f"m/s (e_z / σ_v RMS; e_h {r['err_h']:.3f} per axis); "
+                     f"±1σ {r['cover_1']:.2f}, ±2σ {r['cover_2']:.2f}; "
                      f"per m/s of a_z {c['a_z']:+.2f} (r {k['a_z']:+.2f}), of disc flow "
                      f"{c['disc']:+.2f} (r {k['disc']:+.2f}); residual {r['residual']:.3f}"))
     report("windd's vertical error against the airflow along the rotor axis", rows, out)

@@ -51,23 +51,50 @@ def rpm_for_thrust(per_rotor_n: np.ndarray) -> np.ndarray:
     return omega * THRUST.rpm_max
 
 
-def flight(vel_n: np.ndarray, yaw: np.ndarray, wind_n: np.ndarray, t0_us: int = 10_000_000
-           ) -> tuple[SampleBatch, np.ndarray]:
-    """Samples at 50 Hz of a vehicle flying ``vel_n`` (N, 3) with ``yaw`` (N,) in ``wind_n``
-    (N, 3) or (3,); returns the batch and the true external force (N, 3)."""
-    n = len(vel_n)
-    wind = np.broadcast_to(wind_n, (n, 3))
-    acc = np.gradient(vel_n, DT, axis=0) if n > 2 else np.zeros((n, 3))
-    f_e = drag(wind - vel_n, yaw)
-    t_vec = MASS * G0 * np.array([0, 0, 1.0]) + f_e - MASS * acc    # u_f z_B
-    u_f = np.linalg.norm(t_vec, axis=1)
-    z_b = t_vec / u_f[:, None]
-    # Body axes: x_B from the yaw, projected orthogonal to z_B.
-    heading = np.c_[np.cos(yaw), np.sin(yaw), np.zeros(n)]
+BODY_DRAG_ITERATIONS = 12
+"""Fixed-point steps of a ``body_drag`` flight's attitude (the drag turns with the attitude
+it tilts; each step shrinks the attitude's change ~20-fold)."""
+
+
+def _axes(t_vec: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Body axes (N, 3, 3; columns x_B, y_B, z_B in NED) with z_B along ``t_vec`` (N, 3)
+    and x_B from the yaw (N,) rad, projected orthogonal to z_B."""
+    z_b = t_vec / np.linalg.norm(t_vec, axis=1)[:, None]
+    heading = np.c_[np.cos(yaw), np.sin(yaw), np.zeros(len(yaw))]
     y_b = np.cross(z_b, heading)
     y_b /= np.linalg.norm(y_b, axis=1, keepdims=True)
-    x_b = np.cross(y_b, z_b)
-    dcm = np.stack([x_b, y_b, z_b], axis=2)  # columns = body axes in NED
+    return np.stack([np.cross(y_b, z_b), y_b, z_b], axis=2)
+
+
+def body_frame_drag(ar_n: np.ndarray, dcm: np.ndarray) -> np.ndarray:
+    """External aero force (N, 3; NED) of an airframe whose drag is a body-frame law: in the
+    rotor plane (0.12 |A_xy| + 0.35) A_xy of the in-plane airflow, along z_B 1.8 N per m/s
+    of the airflow along it (a rotor's thrust answering its axial inflow); ``dcm`` (N, 3, 3)
+    the body axes as columns."""
+    a_b = np.einsum("nji,nj->ni", dcm, ar_n)
+    sp = np.linalg.norm(a_b[:, :2], axis=1, keepdims=True)
+    f_b = np.c_[(0.12 * sp + 0.35) * a_b[:, :2], 1.8 * a_b[:, 2]]
+    return np.einsum("nij,nj->ni", dcm, f_b)
+
+
+def flight(vel_n: np.ndarray, yaw: np.ndarray, wind_n: np.ndarray, t0_us: int = 10_000_000,
+           body_drag: bool = False) -> tuple[SampleBatch, np.ndarray]:
+    """Samples at 50 Hz of a vehicle flying ``vel_n`` (N, 3) with ``yaw`` (N,) in ``wind_n``
+    (N, 3) or (3,); returns the batch and the true external force (N, 3). The drag law is
+    :func:`drag` (NED), or with ``body_drag`` :func:`body_frame_drag`."""
+    n = len(vel_n)
+    wind = np.broadcast_to(wind_n, (n, 3))
+    ar = wind - vel_n
+    acc = np.gradient(vel_n, DT, axis=0) if n > 2 else np.zeros((n, 3))
+    lift = MASS * G0 * np.array([0, 0, 1.0]) - MASS * acc
+    f_e = drag(ar, yaw)
+    t_vec = lift + f_e    # u_f z_B
+    if body_drag:
+        for _ in range(BODY_DRAG_ITERATIONS):
+            f_e = body_frame_drag(ar, _axes(t_vec, yaw))
+            t_vec = lift + f_e
+    u_f = np.linalg.norm(t_vec, axis=1)
+    dcm = _axes(t_vec, yaw)  # columns = body axes in NED
     quat_xyzw = Rotation.from_matrix(dcm).as_quat()
     q = np.c_[quat_xyzw[:, 3], quat_xyzw[:, :3]]
     accel_b = np.einsum("nji,nj->ni", dcm, acc - G0 * np.array([0, 0, 1.0]))

@@ -1,5 +1,7 @@
 """The body-frame map: its triangle is exact under rotation, batch equals streaming, still air
-reads zero, a calibrated tunnel wind is recovered, extreme tilt is not estimated."""
+reads zero, a calibrated tunnel wind is recovered, extreme tilt is not estimated; the
+vertical model along the body's z axis reads a banked turn's disc flow where the NED one
+reads a vertical wind."""
 
 import dataclasses
 import math
@@ -17,22 +19,23 @@ from windd.core.telemetry import SampleBatch, SampleFlag
 from windd.core.wind_model import CalibrationTable, WindModel
 
 BODY = synthetic.params(frame="body")
+BODY_Z = synthetic.params(frame="body", vertical_axis="body")
 
 
-def _tunnel(n_per: int = 300) -> tuple[SampleBatch, np.ndarray]:
+def _tunnel(n_per: int = 300, body_drag: bool = False) -> tuple[SampleBatch, np.ndarray]:
     """Hover at 18 yaws in tunnel winds 0–8 m/s, then climbs and descents in still air."""
     batches, winds = [], []
     t0 = 10_000_000
     for sp in np.arange(9.0):
         for yaw_deg in range(0, 360, 20):
             b, _ = synthetic.flight(np.zeros((n_per, 3)), np.full(n_per, math.radians(yaw_deg)),
-                                    np.array([sp, 0.0, 0.0]), t0_us=t0)
+                                    np.array([sp, 0.0, 0.0]), t0_us=t0, body_drag=body_drag)
             batches.append(b)
             winds.append(np.tile([sp, 0.0, 0.0], (n_per, 1)))
             t0 += n_per * 20_000 + 1_000_000          # a gap: every hold starts afresh
     for vd in (-3.0, -1.5, 1.5, 3.0):
         b, _ = synthetic.flight(np.tile([0.0, 0.0, vd], (n_per, 1)), np.zeros(n_per),
-                                np.zeros(3), t0_us=t0)
+                                np.zeros(3), t0_us=t0, body_drag=body_drag)
         batches.append(b)
         winds.append(np.zeros((n_per, 3)))
         t0 += n_per * 20_000 + 1_000_000
@@ -41,10 +44,10 @@ def _tunnel(n_per: int = 300) -> tuple[SampleBatch, np.ndarray]:
     return SampleBatch(**cat), np.concatenate(winds)
 
 
-@pytest.fixture(scope="module")
-def model() -> WindModel:
-    b, wind = _tunnel()
-    est = WindEstimator(BODY, None)
+def _fit(b: SampleBatch, wind: np.ndarray, axis: str = "ned") -> WindModel:
+    """A vector-form body-frame model of the flight ``b`` in ``wind``, vertical along
+    ``axis``."""
+    est = WindEstimator(BODY_Z if axis == "body" else BODY, None)
     out = est.run_batch(b)
     tgt = est.airflow_targets(b, wind - b.vel_n)
     t = b.time_us / 1e6
@@ -53,7 +56,21 @@ def model() -> WindModel:
     idx = np.flatnonzero(ok)[::10]
     table = CalibrationTable(out.force_c[idx], tgt[idx], load=out.load[idx],
                              block=np.floor(t[idx] / 8.0))
-    return fit_wind_model(table, "synthetic", "vector", frame="body", cv="blocks")
+    return fit_wind_model(table, "synthetic", "vector", frame="body", vertical_axis=axis,
+                          cv="blocks")
+
+
+@pytest.fixture(scope="module")
+def model() -> WindModel:
+    return _fit(*_tunnel())
+
+
+@pytest.fixture(scope="module")
+def body_drag_models() -> dict[str, WindModel]:
+    """Both vertical axes calibrated on a tunnel of the airframe whose drag is a body-frame
+    law (:func:`windd.synthetic.body_frame_drag`)."""
+    b, wind = _tunnel(body_drag=True)
+    return {axis: _fit(b, wind, axis) for axis in ("ned", "body")}
 
 
 def _rotating_flight(n: int, seed: int = 0):
@@ -91,6 +108,57 @@ def test_triangle_is_exact_for_a_constant_wind_under_any_rotation() -> None:
                   - wind[:2]).max() > 0.1
 
 
+def test_body_axis_triangle_is_exact_for_a_constant_wind_under_any_rotation() -> None:
+    """With the third row F(r_z) and the airflow F(r_z · A_r) the 3 × 3 solve is exact too,
+    and equals numpy's solve of the same system."""
+    dcm, vel, wind = _rotating_flight(3000, seed=1)
+    raw = bf.raw_channels(dcm, np.zeros((3000, 3)), np.zeros(3000), vel, 1.0)
+    alpha = (0.03, 0.05, 0.04)
+    ch = first_order_batch(raw, bf.channel_alphas(alpha))
+    airflow = first_order_batch(bf.airflow_channels(dcm, wind - vel, body_z=True), alpha)
+    w, ok = bf.solve_wind(ch, airflow, body_z=True)
+    assert ok.all()
+    assert np.abs(w - wind).max() < 1e-9
+    k = 1234
+    one = bf.solve_wind1(tuple(ch[k]), *airflow[k], body_z=True)
+    rows = np.array([ch[k, 3:6], ch[k, 6:9], ch[k, 16:19]])
+    rhs = airflow[k] + ch[k, [9, 10, 19]]
+    assert np.abs(np.array(one) - np.linalg.solve(rows, rhs)).max() < 1e-12
+    # the NED third row on the same channels is not the system these targets satisfy
+    ned, _ = bf.solve_wind(ch, airflow)
+    assert np.abs(ned[:, 2] - wind[2]).max() > 0.1
+
+
+def test_the_body_axis_reads_a_banked_turns_disc_flow_as_disc_flow(
+        body_drag_models: dict[str, WindModel]) -> None:
+    """A 30 m circle at 6 m/s in 4 m/s of wind on the body-drag airframe, no vertical wind:
+    the bank tilts the disc across the wind, which changes the force along z_B. The NED
+    vertical model reads that as a vertical wind; the body-axis one reads it as what it is."""
+    n = 3000
+    t = np.arange(n) * 0.02
+    om = 6.0 / 30.0
+    vel = np.c_[-6.0 * np.sin(om * t), 6.0 * np.cos(om * t), np.zeros(n)]
+    wind = np.array([4.0, 0.0, 0.0])
+    b, _ = synthetic.flight(vel, np.full(n, 0.3), wind, body_drag=True)
+    err = {}
+    for axis, m in body_drag_models.items():
+        out = WindEstimator(BODY_Z if axis == "body" else BODY, m).run_batch(b)
+        sel = out.valid & (t > 15.0)
+        assert sel.sum() > 2000
+        err[axis] = float(np.sqrt(np.mean(out.wind_n[sel, 2] ** 2)))
+        assert np.abs(out.wind_n[sel, :2] - wind[:2]).max() < 0.1, axis
+    assert err["body"] < 0.02, err
+    assert err["ned"] > 0.08, err
+
+
+def test_a_body_axis_model_is_refused_by_an_ned_axis_estimator(
+        body_drag_models: dict[str, WindModel]) -> None:
+    with pytest.raises(ModelMismatchError, match="vertical axis is 'body'"):
+        WindEstimator(synthetic.params(frame="body", vertical_axis="ned"),
+                      body_drag_models["body"])
+    assert WindEstimator(BODY, body_drag_models["body"])._vbody   # None: the model's
+
+
 def test_still_air_flight_reports_zero_wind(model: WindModel) -> None:
     n = 2000
     for speed, heading, yaw in ((0.0, 0.0, 0.0), (3.0, 40.0, 200.0), (6.0, 250.0, 90.0)):
@@ -113,10 +181,13 @@ def test_tunnel_wind_is_recovered_at_yaws_between_the_calibrated_ones(model: Win
         assert np.abs(out.wind_n[sel, :2] - wind[:2]).max() < 0.15, (sp, yaw)
 
 
+@pytest.mark.parametrize("which", ["ned", "body"])
 def test_streaming_equals_batch_through_gaps_reboots_bad_samples_and_extreme_tilt(
-        model: WindModel) -> None:
+        which: str, model: WindModel, body_drag_models: dict[str, WindModel]) -> None:
     dcm, vel, wind = _rotating_flight(6000, seed=3)
-    b, _ = synthetic.flight(vel, frames.yaw_of_dcm_batch(dcm), wind)
+    if which == "body":
+        model = body_drag_models["body"]
+    b, _ = synthetic.flight(vel, frames.yaw_of_dcm_batch(dcm), wind, body_drag=which == "body")
     q = b.q.copy()
     # ticks 2500–2560 tilted 70° about body x: beyond the triangle's limit
     tilt = frames.euler_to_quat_batch(np.full(61, math.radians(70)), np.zeros(61),

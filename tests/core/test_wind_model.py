@@ -136,8 +136,8 @@ def test_hybrid_single_point_equals_batch_and_version_1_models_still_load() -> N
     v1 = model_from_arrays(arrays, old)  # fitted again from the stored training points
     assert v1.direction == m.direction
     assert np.abs(v1.predict(f, "hybrid") - batch).max() < 1e-12
-    with pytest.raises(ValueError, match="schema version 4"):
-        model_from_arrays(arrays, {**meta, "schema_version": 4})
+    with pytest.raises(ValueError, match="schema version 5"):
+        model_from_arrays(arrays, {**meta, "schema_version": 5})
 
 
 def test_levels_cv_leaves_whole_levels_out() -> None:

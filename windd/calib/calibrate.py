@@ -79,6 +79,10 @@ class CalibrationOptions:
     :func:`windd.core.model_fit.cv_tests`."""
     frame: str = "body"
     """Map frame: "body" (the body's x-y plane) or "heading" (the paper's C)."""
+    vertical_axis: str | None = None
+    """The vertical model's axis: "ned" (the NED vertical force and airflow, the paper's) or
+    "body" (along the body's z axis, the rotor's; body frame only); None: body in the body
+    frame, ned in the heading frame (:func:`vertical_axis_for`)."""
     load: str | float = "auto"
     """Whether the TPS reads the load factor: "auto" (when the logs span it and the CV
     prefers it), "off", or a scaling (N per unit load)."""
@@ -89,6 +93,18 @@ class CalibrationOptions:
     align_logs: bool = True
     """Move each log's zero-airspeed force to the logs' common zero before fitting
     (:mod:`windd.calib.log_offsets`)."""
+
+
+def vertical_axis_for(frame: str, asked: str | None) -> str:
+    """The vertical axis a calibration in ``frame`` fits: ``asked``, or by default the
+    body's z axis in the body frame (a rotor's thrust answers the airflow along its axis;
+    in the heading frame only the NED vertical is known). ValueError for ``body`` in the
+    heading frame."""
+    if asked is None:
+        return "body" if frame == "body" else "ned"
+    if asked == "body" and frame != "body":
+        raise ValueError("vertical_axis 'body' needs the body frame")
+    return asked
 
 
 @dataclass(frozen=True)
@@ -155,6 +171,7 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     ``progress`` receives a line per step (reading a log, fitting)."""
     o = options or CalibrationOptions()
     say = progress or (lambda _msg: None)
+    axis = vertical_axis_for(o.frame, o.vertical_axis)
     logs, unknown = [], {}
     for k, (log, truth) in enumerate(sources):
         mode = parse_unknown_steady(truth) if isinstance(truth, str | Path) else False
@@ -162,7 +179,7 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
             unknown[k] = mode
             truth = Truth(str(truth).strip().lower())  # segments from −v: the wind is steady
         say(f"reading log {k + 1}/{len(sources)}: {log}")
-        logs.append(prepare_log(log, truth, vehicle, o.segments, o.frame))
+        logs.append(prepare_log(log, truth, vehicle, o.segments, o.frame, axis))
     wind_fit, windows = None, []
     if unknown:
         logs, wind_fit, windows = _solve_unknown_wind(logs, unknown)
@@ -203,7 +220,8 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
         return fit_wind_model(table, vehicle.name, o.form, o.lambdas, o.folds, o.seed,
                               force_bias_sd_n=vehicle.horizontal_bias_sd_n(o.frame),
                               horizontal_input=vehicle.observer.horizontal_input, cv=o.cv,
-                              frame=o.frame, load=o.load, max_centres=o.max_centres,
+                              frame=o.frame, vertical_axis=axis, load=o.load,
+                              max_centres=o.max_centres,
                               sigma_bias="live", auto_vector=auto_vector_form(vehicle))
 
     model = fit()

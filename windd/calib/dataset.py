@@ -114,8 +114,10 @@ def lag_matched_targets(samples: SampleBatch, params: EstimatorParams, wind_n: n
 
 
 def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: VehicleConfig,
-                p: SegmentParams | None = None, frame: str = "body") -> LogData:
-    """Read, align, observe and segment one calibration log, with forces in ``frame``.
+                p: SegmentParams | None = None, frame: str = "body",
+                vertical_axis: str = "ned") -> LogData:
+    """Read, align, observe and segment one calibration log, with forces in ``frame`` and
+    the vertical force and target along ``vertical_axis`` (:data:`~windd.core.modes.VerticalAxis`).
 
     Raises ``FileNotFoundError``, :class:`windd.logs.LogReadError` or
     :class:`~windd.pipeline.errors.TruthError` (truth covering less than
@@ -125,7 +127,8 @@ def prepare_log(log_path: str | Path, truth: str | Path | Truth, vehicle: Vehicl
     tr = truth if isinstance(truth, Truth) else load_truth(truth)
     log = read_vehicle_log(log_path, vehicle)
     samples = align_log(log, vehicle.filter.rate_hz)
-    params = replace(vehicle.estimator_params(), frame=frame)
+    params = replace(vehicle.estimator_params(), frame=frame,
+                     vertical_axis=vertical_axis)  # type: ignore[arg-type]
     est = estimate(samples, params, None)
     have_force = np.isfinite(est.force_c).all(axis=1)
     tr.require_cover(samples.time_us[have_force], f"log {log_path}", TRUTH_COVER_MIN)

@@ -45,6 +45,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frame", choices=("body", "heading"), default="body",
                    help="map frame: body (force and airflow in the body's x-y plane; holds in "
                         "manoeuvres) or heading (the paper's frame C)")
+    p.add_argument("--vertical-axis", choices=("auto", "ned", "body"), default="auto",
+                   help="the vertical model's axis: body (along the body's z axis, the rotor "
+                        "axis: the thrust answers the airflow through the disc, which in a "
+                        "banked turn in wind differs from the vertical airflow; --frame body "
+                        "only), ned (the NED vertical force and airflow, the paper's); auto: "
+                        "body in the body frame, ned in the heading frame")
     p.add_argument("--load", choices=("auto", "off"), default="auto",
                    help="whether the map reads the load factor (auto: where the logs span it "
                         "and cross-validation prefers it)")
@@ -86,6 +92,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+_AXIS_WORDS = {"ned": "NED", "body": "along the body z axis"}
 _FLAGS = {"window_s": "--window", "target_sd_max_m_s": "--target-sd",
           "yaw_sd_max_deg": "--yaw-sd", "drift_max_m_s": "--drift",
           "settle_time_constants": "--settle", "min_duration_s": "--min-duration",
@@ -123,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"windd calibrate: {_flag_error(exc)}", file=sys.stderr)
         return EX_USAGE
+    if args.vertical_axis == "body" and args.frame != "body":
+        print("windd calibrate: --vertical-axis body needs --frame body", file=sys.stderr)
+        return EX_USAGE
     if args.max_centres < 20:
         print(f"windd calibrate: --max-centres must be at least 20, got {args.max_centres}",
               file=sys.stderr)
@@ -130,7 +140,9 @@ def run(args: argparse.Namespace) -> int:
     opts = CalibrationOptions(segments=seg, points=pts, form=args.form,
                               noise_pass=not args.no_noise_pass,
                               align_logs=not args.no_align_logs, cv=args.cv, frame=args.frame,
-                              load=args.load, max_centres=args.max_centres)
+                              vertical_axis=None if args.vertical_axis == "auto"
+                              else args.vertical_axis, load=args.load,
+                              max_centres=args.max_centres)
 
     def progress(msg: str) -> None:
         print(f"windd calibrate: {msg}", file=sys.stderr, flush=True)
@@ -164,7 +176,8 @@ def run(args: argparse.Namespace) -> int:
           f"{m.form}, λ scalar {m.scalar.smoothing:g} / vector {m.vector.smoothing:g}, "
           f"vertical K={m.vertical.degree} J={len(m.vertical.fh_coeffs)}, CV RMS per axis "
           f"{m.meta['cv_rms_h_' + m.form]:.3f} m/s (h), {m.meta['cv_rms_v']:.3f} m/s (v), "
-          f"{m.frame} frame, load input {'on' if m.load_scale > 0 else 'off'}, "
+          f"{m.frame} frame, vertical {_AXIS_WORDS[m.vertical_axis]}, "
+          f"load input {'on' if m.load_scale > 0 else 'off'}, "
           f"{m.meta.get('cv')} CV over {m.meta.get('cv_folds')} folds")
     if args.report:
         from windd.calib.report import write_report

@@ -10,7 +10,15 @@ import numpy as np
 
 from windd.core import frames
 from windd.core.dynamic_filter import FilterSchedule
-from windd.core.modes import DEFAULT_HORIZONTAL_INPUT, FORMS, Form, Frame, HorizontalInput
+from windd.core.modes import (
+    DEFAULT_HORIZONTAL_INPUT,
+    FORMS,
+    VERTICAL_AXES,
+    Form,
+    Frame,
+    HorizontalInput,
+    VerticalAxis,
+)
 from windd.core.modes import FRAMES as FRAMES  # the map frames, re-exported
 from windd.core.offset import OffsetParams, OffsetState
 from windd.core.thrust import ThrustModel
@@ -83,6 +91,9 @@ class EstimatorParams:
     frame: Frame | None = None
     """Map frame (:data:`~windd.core.modes.Frame`); None = the model's own (without a model:
     :data:`~windd.core.modes.DEFAULT_FRAME`, heading, the paper's)."""
+    vertical_axis: VerticalAxis | None = None
+    """The vertical model's axis (:data:`~windd.core.modes.VerticalAxis`); None = the
+    model's own (without a model: NED). ``body`` needs the body frame."""
     offset: OffsetParams | None = None
     """The in-flight force-offset filter (:mod:`windd.core.offset`); None = its defaults:
     not learning, the offset's prior SD in σ."""
@@ -103,6 +114,9 @@ class EstimatorParams:
             raise ValueError(f"form: expected one of "
                              f"{', '.join(map(str, FORMS_OR_MODEL[1:]))} (or None for the "
                              f"model's own), got {self.form!r}")
+        if self.vertical_axis is not None and self.vertical_axis not in VERTICAL_AXES:
+            raise ValueError(f"vertical_axis: expected one of {', '.join(VERTICAL_AXES)} "
+                             f"(or None for the model's own), got {self.vertical_axis!r}")
         if not 0.0 <= self.heading_sd_deg <= 90.0:
             raise ValueError(f"heading_sd_deg must be in [0, 90], got {self.heading_sd_deg!r}")
         if not (self.wind_h_max_m_s > 0 and self.wind_v_max_m_s > 0):
@@ -120,9 +134,10 @@ class Estimate:
     """One tick's result. NED, m/s, "towards"; NaN wherever not ``valid``.
 
     ``wind_n``: A_w; ``air_rel_n``: filtered A_r = A_w − v; ``force_c``: the maps' inputs —
-    the observer's horizontal force in the map frame (x, y) and its NED vertical force (z),
-    N, known whenever the inputs were usable; ``load``: the filtered load factor −a_z/g₀;
-    ``sigma_h``: 1-σ per horizontal axis, ``sigma_v``: vertical 1-σ (m/s).
+    the observer's horizontal force in the map frame (x, y) and its vertical force (z:
+    NED, or along the body's z axis for a model of that axis), N, known whenever the
+    inputs were usable; ``load``: the filtered load factor −a_z/g₀; ``sigma_h``: 1-σ per
+    horizontal axis, ``sigma_v``: vertical 1-σ (m/s).
     """
 
     time_us: int

@@ -49,12 +49,13 @@ from windd.core.estimates import (
     ModelMismatchError,
     heading_sigma_per_m_s,
 )
-from windd.core.estimator_batch import BatchEstimation, map_rows
+from windd.core.estimator_batch import BatchEstimation, map_rows, vertical_wind_of
 from windd.core.lag_sigma import LagSigma
 from windd.core.modes import (
     DEFAULT_FORM,
     DEFAULT_FRAME,
     DEFAULT_HORIZONTAL_INPUT,
+    DEFAULT_VERTICAL_AXIS,
     HORIZONTAL_INPUTS,
     one_of,
 )
@@ -104,6 +105,7 @@ class WindEstimator(BatchEstimation):
         self._lag = LagSigma(params.schedule, params.mass_kg / min(params.gains_kg_s),
                              params.dt_s)
         self.frame = params.frame or DEFAULT_FRAME
+        self._vbody = params.vertical_axis == "body"
         self._off = OffsetTracker((params.offset or OffsetParams()).for_force(
             attitude_enters_force(self.frame, params.horizontal_input)), params.dt_s)
         self.set_model(model)
@@ -123,14 +125,23 @@ class WindEstimator(BatchEstimation):
                 raise ModelMismatchError(
                     f"the model was calibrated with horizontal_input {trained!r}, the "
                     f"estimator is set to {p.horizontal_input!r}")
+        axis = p.vertical_axis or (model.vertical_axis if model is not None
+                                   else DEFAULT_VERTICAL_AXIS)
+        if model is not None and model.vertical_axis != axis:
+            raise ModelMismatchError(f"the model's vertical axis is {model.vertical_axis!r}, "
+                                     f"the estimator is set to {axis!r}")
+        if axis == "body" and frame != "body":
+            raise ModelMismatchError(f"vertical_axis 'body' needs the body frame, not {frame!r}")
         form = p.form or (model.form if model else DEFAULT_FORM)
         if model is not None and form == "hybrid" and model.direction is None:
             raise ModelMismatchError("the hybrid form needs a model with a direction model "
                                      "(fit_wind_model or a model file of schema ≥ 1 gives one)")
         off = (p.offset or OffsetParams()).for_force(
             attitude_enters_force(frame, p.horizontal_input))
-        if frame != self.frame or off != self._off.params:
+        vbody = axis == "body"
+        if frame != self.frame or off != self._off.params or vbody != self._vbody:
             self.frame = frame
+            self._vbody = vbody
             self._off = OffsetTracker(off, p.dt_s)
             self.reset()
         self.model = model
@@ -253,7 +264,7 @@ class WindEstimator(BatchEstimation):
         ch = None
         if body:
             ch = self._chf.step(raw)
-            force_c = (ch[0], ch[1], ch[2])
+            force_c = (ch[0], ch[1], ch[bf.F_BZ] if self._vbody else ch[2])
             load = ch[12]
             vf = (ch[13], ch[14], ch[11])
         else:
@@ -276,15 +287,17 @@ class WindEstimator(BatchEstimation):
         meas = None
         if off.is_update(self._k, warming):
             rows, rz, vb = map_rows(ch, yaw, vf)  # type: ignore[arg-type]
-            meas, (ax_c, ay_c, az) = off.reading(model, self._form, force_c, load, rows, rz,
-                                                 vb, vf[2], yaw, self._sigma_h)  # type: ignore[arg-type]
+            meas, (ax_c, ay_c, az) = off.reading(
+                model, self._form, force_c, load, rows, rz, vb,
+                vertical_wind_of(ch, vf[2], self._vbody), yaw, self._sigma_h)  # type: ignore[arg-type]
             off.absorb(meas, s.time_us)
         else:
             ax_c, ay_c, az = model.predict1(*off.corrected(*force_c), self._form, load)
         off.trim.push(s.time_us, force_c, s.vel_n, yaw, meas)
         speed = math.hypot(ax_c, ay_c)
         if body:
-            x = bf.solve_wind1(ch if p.lag_matching else raw, ax_c, ay_c, az, p.lag_matching)
+            x = bf.solve_wind1(ch if p.lag_matching else raw, ax_c, ay_c, az, p.lag_matching,
+                               self._vbody)
             if x is None:
                 return Estimate(s.time_us, NAN3, NAN3, force_c, math.nan, math.nan,
                                 EstimateFlag(flags | _TILT), load)

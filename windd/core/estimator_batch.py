@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,22 @@ def map_rows(ch: list[float] | None, yaw: float, vf: tuple[float, float, float]
             (c * vf[0] + s_ * vf[1], -s_ * vf[0] + c * vf[1]))
 
 
+def vertical_wind_of(ch: list[float] | tuple[float, ...] | None, vfz: float, body_z: bool
+                     ) -> Callable[[tuple[float, float, float]], float]:
+    """The NED vertical wind (m/s) of the maps' airflow a (map frame x, y; the vertical
+    model's z) at one tick, as the lag-matched triangle gives it: a_z plus the filtered
+    vertical velocity ``vfz`` (NED vertical model), or the third row of the 3 × 3 solve from
+    the body-frame channels ``ch`` (``body_z``: the vertical airflow is along the body's z
+    axis, so the horizontal airflow enters the vertical wind by the tilt)."""
+    if not body_z or ch is None:
+        return lambda a: a[2] + vfz
+
+    def solved(a: tuple[float, float, float]) -> float:
+        x = bf.solve_wind1(ch, a[0], a[1], a[2], True, True)
+        return a[2] + vfz if x is None else x[2]
+    return solved
+
+
 class BatchEstimation:
     """Batch methods of :class:`~windd.core.estimator.WindEstimator` (which sets the
     attributes they read: ``params``, ``model``, ``frame`` and the filter constants)."""
@@ -66,6 +83,7 @@ class BatchEstimation:
     _sv_3d: bool
     _lag_on: bool
     _lag: Any
+    _vbody: bool
 
     def _front_batch(self, b: SampleBatch) -> dict:
         """Per-tick front end of ``run_batch``: usable ticks ``idx``, their DCMs, raw
@@ -128,7 +146,7 @@ class BatchEstimation:
         out = np.full((fr["n"], 3), np.nan)
         ar = np.asarray(ar_n, float)[idx]
         if self.frame == "body":
-            raw = bf.airflow_channels(fr["dcm"], ar)
+            raw = bf.airflow_channels(fr["dcm"], ar, self._vbody)
             alpha = (self._alpha_obs[0], self._alpha_obs[1], self._alpha_obs[2])
             out[idx] = self._filtered_nan(raw, bounds, alpha)
         else:
@@ -176,6 +194,8 @@ class BatchEstimation:
         if self.frame == "body":
             ch = self._filtered(fr["raw"], bounds, self._alpha_ch)
             force_c = ch[:, :3].copy()
+            if self._vbody:
+                force_c[:, 2] = ch[:, bf.F_BZ]
             load = ch[:, 12].copy()
             v_f = ch[:, [13, 14, 11]]
         else:
@@ -204,7 +224,7 @@ class BatchEstimation:
             speed = np.hypot(ar_c[:, 0], ar_c[:, 1])
             if self.frame == "body":
                 x, solved = bf.solve_wind(ch if p.lag_matching else fr["raw"], ar_c,
-                                          p.lag_matching)
+                                          p.lag_matching, self._vbody)
                 flags[idx[~solved]] |= _TILT
             else:
                 ar_n = np.empty_like(ar_c)
@@ -298,7 +318,8 @@ class BatchEstimation:
             rows, rz, vb = map_rows(row, float(yaw[i]), vf)
             f_i = (float(force_c[i, 0]), float(force_c[i, 1]), float(force_c[i, 2]))
             meas, a_i = tr.reading(model, self._form, f_i, float(load[i]), rows, rz, vb,
-                                   vf[2], float(yaw[i]), self._sigma_h)  # type: ignore[arg-type]
+                                   vertical_wind_of(row, vf[2], self._vbody), float(yaw[i]),
+                                   self._sigma_h)  # type: ignore[arg-type]
             tr.absorb(meas, int(tu[i]))
             a_upd[j] = a_i
             bx, by = tr.filter.b

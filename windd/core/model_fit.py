@@ -24,9 +24,11 @@ from windd.core.modes import (
     DEFAULT_FORM,
     DEFAULT_FRAME,
     DEFAULT_HORIZONTAL_INPUT,
+    DEFAULT_VERTICAL_AXIS,
     Form,
     Frame,
     HorizontalInput,
+    VerticalAxis,
 )
 from windd.core.tps import (
     DEFAULT_LAMBDAS,
@@ -122,6 +124,7 @@ def fit_wind_model(
     horizontal_input: HorizontalInput = DEFAULT_HORIZONTAL_INPUT,
     cv: str = "random",
     frame: Frame = DEFAULT_FRAME,
+    vertical_axis: VerticalAxis = DEFAULT_VERTICAL_AXIS,
     load: str | float = "auto",
     max_centres: int | None = MAX_CENTRES,
     sigma_bias: str = "table",
@@ -138,7 +141,8 @@ def fit_wind_model(
     calibration flight learns its own offset, the next flight has another. ``warp``: the TPS
     input warp f0 (N), "auto" (from the data's drag curve,
     :func:`~windd.core.wind_model.drag_crossover_force`) or "off" (the paper's raw (m, n)).
-    ``horizontal_input`` and ``frame`` record how the table's forces were measured
+    ``horizontal_input``, ``frame`` and ``vertical_axis`` record how the table's forces
+    were measured
     (estimator parameters of the same names). ``cv``: the folds (:func:`cv_tests`); the
     held-out residuals behind σ come from the same folds. ``load``: "auto" (the TPS reads
     the load factor when the table spans it and the CV prefers it), "off", or a scaling (N
@@ -240,7 +244,8 @@ def fit_wind_model(
         vehicle=vehicle, form=form, scalar=scalar, vector=vector, vertical=vertical,
         sigma_h_scalar=flat, sigma_h_vector=flat, sigma_v=flat, range=calibrated_range(f),
         table=dataclasses.replace(table, f_c=f, ar_c=ar), meta=meta, warp_f0=f0,
-        direction=direction, frame=_frame(frame), load_scale=load_scale,
+        direction=direction, frame=_frame(frame), vertical_axis=vertical_axis,
+        load_scale=load_scale,
         load_range=load_range,
     )
     # The hybrid form's zero-airspeed force is the map's own zero, not the drag law's

@@ -14,6 +14,10 @@ each, used by the core, by model files and by the vehicle configuration.
   ``thrust`` (N, one value).
 * :data:`Frame` — the map frame: ``body`` (force and airflow in the body's x-y plane,
   :mod:`windd.core.body_frame`) or ``heading`` (the paper's heading frame C).
+* :data:`VerticalAxis` — what the vertical model reads and gives: ``ned`` (the NED vertical
+  force → the NED vertical airflow, the paper's) or ``body`` (the force along the body's z
+  axis → the airflow along it, the rotor axis; body frame only). A model records its axis;
+  one that records none used ``ned``.
 """
 
 from __future__ import annotations
@@ -38,6 +42,11 @@ Frame = Literal["body", "heading"]
 FRAMES: tuple[str, ...] = get_args(Frame)
 DEFAULT_FRAME: Frame = "heading"
 """The map frame fitted by default, and the estimator's without a model."""
+
+VerticalAxis = Literal["ned", "body"]
+VERTICAL_AXES: tuple[str, ...] = get_args(VerticalAxis)
+DEFAULT_VERTICAL_AXIS: VerticalAxis = "ned"
+"""The vertical axis of a model that records none, and the estimator's without a model."""
 
 ThrustKind = Literal["rpm", "pwm", "thrust"]
 THRUST_KINDS: tuple[str, ...] = get_args(ThrustKind)

@@ -11,6 +11,7 @@ offset). The batch path calls the same methods at the same ticks, so both agree.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -93,12 +94,15 @@ class OffsetTracker:
 
     def reading(self, model: WindModel, form: str, force_c: tuple[float, float, float],
                 load: float, rows: np.ndarray, rz: tuple[float, float],
-                vb: tuple[float, float], vfz: float, yaw: float, sigma_res: SigmaTable
-                ) -> tuple[Measurement, tuple[float, float, float]]:
+                vb: tuple[float, float],
+                vertical_wind: Callable[[tuple[float, float, float]], float], yaw: float,
+                sigma_res: SigmaTable) -> tuple[Measurement, tuple[float, float, float]]:
         """At an update tick: the map's airflow at the corrected force (returned, for the
         estimate), its Jacobian (kept for σ) and the filter's measurement. ``rows`` (2, 2)
         and ``rz`` (2,) turn the NED wind into the map frame, ``vb`` (2,) the filtered
-        velocity in that frame, ``vfz`` the filtered vertical velocity (NED); ``sigma_res``
+        velocity in that frame, ``vertical_wind`` the NED vertical wind (m/s) of the maps'
+        airflow (the triangle's, :func:`~windd.core.estimator_batch.vertical_wind_of`);
+        ``sigma_res``
         the map's residual σ by airspeed (the measurement noise)."""
         fx, fy, fz = self.corrected(*force_c)
         a = model.predict1(fx, fy, fz, form, load)
@@ -112,7 +116,7 @@ class OffsetTracker:
         hi = model.predict1(fx, fy, fz + DF_N, form, load)[2]
         lo = model.predict1(fx, fy, fz - DF_N, form, load)[2]
         self.dvz = (hi - lo) / (2 * DF_N)
-        w_d = a[2] + vfz
+        w_d = vertical_wind(a)
         b = np.array(self.filter.b)
         y = np.array([a[0], a[1]]) + jac @ b - np.array([rz[0] * w_d - vb[0],
                                                          rz[1] * w_d - vb[1]])

@@ -1,9 +1,10 @@
 """Stage II: the force-to-wind map — predict, and flatten to arrays for a model file.
 
 Inputs are the observer force in the map frame (x, y: the body's x-y plane or the heading
-frame C, :data:`~windd.core.estimates.FRAMES`; z: NED vertical), N, and the filtered load
-factor n = −a_z/g₀; outputs the relative air velocity A_r in the map frame (x, y) and NED
-(z), m/s. Horizontal: a TPS in the paper's scalar form (|A_r| from (m, n), direction = force
+frame C, :data:`~windd.core.estimates.FRAMES`; z: NED vertical or along the body's z
+axis, ``vertical_axis``), N, and the filtered load factor n = −a_z/g₀; outputs the relative
+air velocity A_r in the map frame (x, y) and along the vertical model's axis (z), m/s.
+Horizontal: a TPS in the paper's scalar form (|A_r| from (m, n), direction = force
 direction), the vector form ((m, n) → (A_r,x, A_r,y), which also learns the direction bias
 of an anisotropic airframe and the observer's force bias) and the ``hybrid`` form (speed =
 |vector TPS|, direction = the force's after removing the zero-airspeed offset and a learned
@@ -31,16 +32,27 @@ from typing import Any
 import numpy as np
 
 from windd.core.direction import DirectionModel
-from windd.core.modes import DEFAULT_FRAME, FORMS, FRAMES, Form, Frame
+from windd.core.modes import (
+    DEFAULT_FRAME,
+    DEFAULT_VERTICAL_AXIS,
+    FORMS,
+    FRAMES,
+    VERTICAL_AXES,
+    Form,
+    Frame,
+    VerticalAxis,
+)
 from windd.core.tps import TpsMap
 from windd.core.uncertainty import CalibratedRange, SigmaTable
 from windd.core.vertical import VerticalModel
 
-SCHEMA_VERSION = 3
-"""3: the map frame (``frame``), the load input, per-point weights and the solved TPS
-(centres, values, weights, coefficients) stored as such; 2: the hybrid form; versions 1 and
-2 are still read (heading frame, no load; version 1 fits its direction model on load)."""
-READABLE_SCHEMA_VERSIONS = (1, 2, 3)
+SCHEMA_VERSION = 4
+"""4: the vertical model's axis (``vertical_axis``; a reader that does not know it would
+take a body-axis model for an NED one); 3: the map frame (``frame``), the load input,
+per-point weights and the solved TPS (centres, values, weights, coefficients) stored as
+such; 2: the hybrid form; versions 1 to 3 are still read (1 and 2: heading frame, no load;
+version 1 fits its direction model on load)."""
+READABLE_SCHEMA_VERSIONS = (1, 2, 3, 4)
 CV_MODES = ("random", "levels", "blocks")
 """How :func:`~windd.core.model_fit.fit_wind_model` cross-validates."""
 LOAD_FAR_SIGMA_FACTOR = 2.0
@@ -120,6 +132,9 @@ class WindModel:
     sigma_h_hybrid: SigmaTable | None = None
     frame: Frame = DEFAULT_FRAME
     """Map frame the model was calibrated in (:data:`~windd.core.modes.FRAMES`)."""
+    vertical_axis: VerticalAxis = DEFAULT_VERTICAL_AXIS
+    """What the vertical model reads and gives (:data:`~windd.core.modes.VerticalAxis`):
+    the NED vertical force and airflow, or those along the body's z axis."""
     load_scale: float = 0.0
     """N per unit load factor of the TPS's third input; 0 = the map ignores the load."""
     load_range: tuple[float, float] = (1.0, 1.0)
@@ -323,6 +338,7 @@ class WindModel:
             vehicle=self.vehicle,
             form=self.form,
             frame=self.frame,
+            vertical_axis=self.vertical_axis,
             load_scale=self.load_scale,
             load_range=list(self.load_range),
             load_flown=None if self.load_flown is None else list(self.load_flown),
@@ -405,6 +421,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Wi
             direction=direction,
             sigma_h_hybrid=SigmaTable(*map(_floats, sig_hy)),
             frame=_frame(frame),
+            vertical_axis=vertical_axis_of(meta),
             load_scale=load_scale,
             load_range=load_range,
             load_flown=load_flown,
@@ -499,6 +516,14 @@ def _form(form: str) -> str:
     if form not in FORMS:
         raise ValueError(f"form must be one of {FORMS}, got {form!r}")
     return form
+
+
+def vertical_axis_of(meta: dict[str, Any]) -> VerticalAxis:
+    """A model file's vertical axis (``ned`` where it records none)."""
+    axis = str(meta.get("vertical_axis", DEFAULT_VERTICAL_AXIS))
+    if axis not in VERTICAL_AXES:
+        raise ValueError(f"vertical_axis must be one of {VERTICAL_AXES}, got {axis!r}")
+    return axis  # type: ignore[return-value]
 
 
 def _frame(frame: str) -> str:
