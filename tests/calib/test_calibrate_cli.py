@@ -118,7 +118,22 @@ def test_a_dynamic_flight_calibrates_time_resolved_and_steady_mode_refuses_it(
     assert f"log: {log}: " in out and "(time, " in out
     m = load_model(tmp_path / "m.npz")
     assert m.meta["calibration_logs"][0]["mode"] == "time"
-    assert m.meta["cv"] == "blocks" and m.frame == "body"
+    assert m.meta["cv"] == "blocks" and m.frame == "body" and m.vertical_axis == "body"
+    assert "vertical along the body z axis" in out
+
+
+def test_the_vertical_axis_follows_the_frame_and_body_needs_the_body_frame(
+        logs, tmp_path, capsys) -> None:
+    assert _cal(logs, tmp_path / "h.npz", "--frame", "heading", "--no-noise-pass") == 0
+    assert load_model(tmp_path / "h.npz").vertical_axis == "ned"
+    assert "vertical NED" in capsys.readouterr().out
+    assert _cal(logs, tmp_path / "n.npz", "--vertical-axis", "ned", "--no-noise-pass") == 0
+    m = load_model(tmp_path / "n.npz")
+    assert (m.frame, m.vertical_axis) == ("body", "ned")
+    capsys.readouterr()
+    assert _cal(logs, tmp_path / "x.npz", "--frame", "heading", "--vertical-axis", "body") == 2
+    assert "--vertical-axis body needs --frame body" in capsys.readouterr().err
+    assert not (tmp_path / "x.npz").exists()
 
 
 def test_missing_files_exit_66_and_bad_vehicle_exit_78(logs, tmp_path) -> None:

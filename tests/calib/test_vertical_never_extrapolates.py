@@ -123,6 +123,13 @@ def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_grows_it(fl
     wide = dataclasses.replace(model, range=dataclasses.replace(
         model.range, fh_max=tuple(1e3 for _ in model.range.fh_max), fz_min=-1e3, fz_max=1e3))
     still = align_log(read_vehicle_log(flights["0"] / "flight.csv", vehicle), 50.0)
+    # The calibration's own still flight stays within its vertical force along the body
+    # axis: a range narrowed to the middle 80 % of that flight's f_z gives ticks beyond
+    # it vertically alone.
+    fz_still = WindEstimator(vehicle.estimator_params(), model).run_batch(still).force_c
+    q_lo, q_hi = np.nanquantile(fz_still[:, 2], (0.1, 0.9))
+    model = dataclasses.replace(model, range=dataclasses.replace(
+        model.range, fz_min=float(q_lo), fz_max=float(q_hi)))
     counts = []
     for b in (fast, still):
         e = WindEstimator(vehicle.estimator_params(), model).run_batch(b)
@@ -142,7 +149,7 @@ def test_a_held_load_adds_its_slope_to_sigma_and_only_a_force_beyond_grows_it(fl
         np.testing.assert_allclose(e.sigma_v[beyond_v], np.maximum(gh, gz)[beyond_v]
                                    * w.sigma_v[beyond_v], rtol=1e-12)
         assert (e.flags[beyond_v] & int(EstimateFlag.EXTRAPOLATED)).all()
-    assert counts[0][0] > 100 and counts[1][1] > 10
+    assert counts[0][0] > 100 and counts[1][1] > 100
 
 
 def test_a_load_far_beyond_the_calibrated_span_doubles_sigma(calibrated):
