@@ -130,6 +130,12 @@ def main(argv: list[str] | None = None) -> int:
         seeds = None if a.seeds is None else [int(x) for x in a.seeds.split(",")]
     except ValueError:
         ap.error(f"--seeds: expected comma-separated integers, got {a.seeds!r}")
+    for af in airframes:
+        root = airframe_dir(a.work, af)
+        dirs = (sorted(root.glob("seed*")) if seeds is None
+                else [root / f"seed{k}" for k in seeds])
+        if missing := [str(d) for d in dirs if not (d / a.model).is_file()]:
+            ap.error(f"--model: no {a.model} in {', '.join(missing)}")
     keys = [(af, sc) for af in airframes for sc in scenarios]
     with ProcessPoolExecutor(a.jobs, initializer=die_with_parent) as pool:
         futs = {k: pool.submit(scenario, str(a.work), *k, a.model, seeds) for k in keys}

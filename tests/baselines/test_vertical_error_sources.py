@@ -54,3 +54,18 @@ def test_bad_options_are_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixt
         ves.main(["--work", str(tmp_path), *args])
     assert ex.value.code == 2
     assert says in capsys.readouterr().err.splitlines()[-1]
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--seeds", "0,x"], "--seeds: expected comma-separated integers, got '0,x'"),
+    (["--seeds", "0,1"], "--model: no model.npz in"),
+    (["--model", "model-ned.npz"], "--model: no model-ned.npz in"),
+])
+def test_a_seed_or_model_that_is_not_there_is_a_usage_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture, args: list[str], says: str) -> None:
+    (tmp_path / "seed0").mkdir()
+    (tmp_path / "seed0" / "model.npz").write_bytes(b"")
+    with pytest.raises(SystemExit) as ex:
+        ves.main(["--work", str(tmp_path), "--airframes", "m300", *args])
+    assert ex.value.code == 2
+    assert says in capsys.readouterr().err.splitlines()[-1]

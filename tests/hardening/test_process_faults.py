@@ -129,14 +129,16 @@ def test_stalled_loop_stops_watchdog_pings(tmp_path):
             proc = Proc(cfg, env={"NOTIFY_SOCKET": sock_path,
                                   "WATCHDOG_USEC": str(int(watchdog_s * 1e6))})
 
-            def drain(until: float) -> None:
-                while time.monotonic() < until:
+            def drain(until: float, enough: int | None = None) -> None:
+                while time.monotonic() < until and (enough is None or len(pings) < enough):
                     with contextlib.suppress(TimeoutError):
                         if "WATCHDOG=1" in nsock.recv(4096).decode():
                             pings.append(time.monotonic())
 
-            drain(time.monotonic() + 4.0)
+            # a loaded machine starts the daemon late: wait for its pings, not a fixed time
+            drain(time.monotonic() + 90.0, enough=4)
             assert len(pings) >= 4, "no watchdog pings before the stall"
+            drain(time.monotonic() + 1.0)
             t_stall = time.monotonic()
             proc.p.send_signal(signal.SIGUSR2)
             drain(t_stall + stall_s + 2.0)
