@@ -163,8 +163,8 @@ class UncertaintyConfig:
     airframe, as measured on real ones). State it where it is known: ≈ 0.015 (1.5 mg) for a
     thermally calibrated, warmed-up IMU. Too wide a prior costs little, too tight a lot: on
     the simulator's flights, a file that says 4 mg of a 1.2–1.4 mg IMU moves the error by
-    −9 … +4 % (+14–16 % at ≤ 3 m/s in a hover); one that says 1.5 mg of a 4 mg IMU adds up
-    to +67 %, and σ then covers 0.42–0.48 of the errors at ±1σ instead of 0.68
+    −11 … +4 % (+15–16 % at ≤ 3 m/s in a hover); one that says 1.5 mg of a 4 mg IMU adds up
+    to +82 %, and σ then covers 0.43–0.48 of the errors at ±1σ instead of 0.68
     (tools/offset_prior_sweep.py, docs/accuracy.md)."""
     thrust_repeat: float = field(default=0.005, metadata={"min": 0, "max": 0.5})
     """Flight-to-flight repeatability of the thrust at a given rotor speed or command, as a
