@@ -107,7 +107,7 @@ def one_seed(work: Path, seed: int, fast_passes: int = 0) -> dict:
     p = result.points
     w_found = result.wind_fit.wind_n[0, :2]
     leg_wind, leg_air = leg_truth(pdir / "truth.csv", p.t0_s, p.t1_s)
-    level = np.abs(p.ar_c[:, 2]) < LEVEL_M_S
+    level = np.abs(p.air_z_ned) < LEVEL_M_S
     w_true = leg_wind[level].mean(axis=0)
     yaw = np.radians(p.yaw_deg)
     used_n = frames.heading_to_ned_batch(p.ar_c[:, :2], yaw)

@@ -15,8 +15,9 @@ from windd.core import frames
 from windd.core.estimator import EstimateFlag, ModelMismatchError, WindEstimator
 from windd.core.model_fit import fit_wind_model
 from windd.core.observer import first_order_batch
+from windd.core.offset import OffsetParams
 from windd.core.telemetry import SampleBatch, SampleFlag
-from windd.core.wind_model import CalibrationTable, WindModel
+from windd.core.wind_model import CalibrationTable, WindModel, model_from_arrays
 
 BODY = synthetic.params(frame="body")
 BODY_Z = synthetic.params(frame="body", vertical_axis="body")
@@ -153,10 +154,23 @@ def test_the_body_axis_reads_a_banked_turns_disc_flow_as_disc_flow(
 
 def test_a_body_axis_model_is_refused_by_an_ned_axis_estimator(
         body_drag_models: dict[str, WindModel]) -> None:
+    body = body_drag_models["body"]
     with pytest.raises(ModelMismatchError, match="vertical axis is 'body'"):
-        WindEstimator(synthetic.params(frame="body", vertical_axis="ned"),
-                      body_drag_models["body"])
-    assert WindEstimator(BODY, body_drag_models["body"])._vbody   # None: the model's
+        WindEstimator(synthetic.params(frame="body", vertical_axis="ned"), body)
+    est = WindEstimator(BODY, body)
+    assert est._vbody                                   # None: the model's
+    est.set_model(None)                                 # no model: the axis in use stays
+    assert est._vbody
+    with pytest.raises(ModelMismatchError, match="needs the body frame"):
+        WindEstimator(synthetic.params(frame="heading", vertical_axis="body"))
+    arrays, meta = body.to_arrays()
+    assert meta["vertical_axis"] == "body" and meta["schema_version"] == 4
+    with pytest.raises(ValueError, match="needs the body frame"):
+        model_from_arrays(arrays, {**meta, "frame": "heading"})
+    ned = {k: v for k, v in body_drag_models["ned"].to_arrays()[1].items()
+           if k != "vertical_axis"}
+    assert model_from_arrays(body_drag_models["ned"].to_arrays()[0],
+                             {**ned, "schema_version": 3}).vertical_axis == "ned"
 
 
 def test_still_air_flight_reports_zero_wind(model: WindModel) -> None:
@@ -200,15 +214,22 @@ def test_streaming_equals_batch_through_gaps_reboots_bad_samples_and_extreme_til
     acc = b.accel_b.copy()
     acc[1000] = np.nan                                      # an unusable sample
     b = dataclasses.replace(b, q=q, time_us=t, flags=flags, accel_b=acc)
-    est = WindEstimator(BODY, model)
+    # the body axis with offset learning: the filter's reading takes its vertical wind from
+    # the 3 × 3 solve (estimator_batch.vertical_wind_of), streaming and batch alike
+    params = (dataclasses.replace(BODY_Z, offset=OffsetParams(enabled=True))
+              if which == "body" else BODY)
+    est = WindEstimator(params, model)
     batch = est.run_batch(b)
     stream = [est.step(b.row(i)) for i in range(len(b))]
     # the triangle reads the observer-filtered rotation: the limit bites once it has followed
     tilted = (batch.flags & int(EstimateFlag.TILT_LIMIT)) != 0
     assert tilted[2540:2561].all() and not tilted[:2500].any() and not tilted[2700:].any()
     assert not batch.valid[tilted].any() and batch.valid[2700]
+    if which == "body":
+        assert batch.offset is not None and batch.offset.updates > 10
     for k, s in enumerate(stream):
         assert int(s.flags) == int(batch.flags[k]), k
+        assert s.sigma_v == pytest.approx(batch.sigma_v[k], abs=1e-9, nan_ok=True), k
         for a, c in ((s.wind_n, batch.wind_n[k]), (s.force_c, batch.force_c[k]),
                      (s.air_rel_n, batch.air_rel_n[k])):
             a = np.asarray(a)

@@ -276,7 +276,8 @@ def calibrate(vehicle: VehicleConfig, sources: Sequence[tuple[str | Path, str | 
     if wind_fit is not None and wind_fit.warnings:
         meta["unknown_wind_warnings"] = list(wind_fit.warnings)
     model = replace(model, meta=meta)
-    return CalibrationResult(model, points, logs, coverage_of(points.ar_c), noise_h, noise_v,
+    cover = coverage_of(points.ar_c, air_z_ned=points.air_z_ned)
+    return CalibrationResult(model, points, logs, cover, noise_h, noise_v,
                              wind_fit, windows, offsets, summaries)
 
 

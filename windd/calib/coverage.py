@@ -110,9 +110,14 @@ def airflow_from_deg(ar_c: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(-ar_c[:, 1], -ar_c[:, 0])) % 360.0
 
 
-def coverage_of(ar_c: np.ndarray, sector_deg: float = 30.0) -> Coverage:
-    """Coverage of calibration targets A_r in C (P, 3), m/s."""
+def coverage_of(ar_c: np.ndarray, sector_deg: float = 30.0,
+                air_z_ned: np.ndarray | None = None) -> Coverage:
+    """Coverage of calibration targets A_r in C (P, 3), m/s; the climb levels from
+    ``air_z_ned`` (P,) m/s, the NED vertical airflow (None: ``ar_c``'s z, which is NED for a
+    vertical model in NED; along the body axis it also holds the tilt's share of the
+    horizontal airflow)."""
     ar_c = np.asarray(ar_c, float).reshape(-1, 3)
+    az = ar_c[:, 2] if air_z_ned is None else np.asarray(air_z_ned, float).reshape(-1)
     sp = np.hypot(ar_c[:, 0], ar_c[:, 1])
     lv = np.round(sp).astype(int)
     n_sec = round(360.0 / sector_deg)
@@ -122,7 +127,7 @@ def coverage_of(ar_c: np.ndarray, sector_deg: float = 30.0) -> Coverage:
               for v in levels if v > 0}
     top = max(levels) if levels else 0
     missing = tuple(v for v in range(top + 1) if v not in levels)
-    vz = np.round(ar_c[:, 2]).astype(int)
+    vz = np.round(az).astype(int)
     return Coverage(
         sector_deg=sector_deg,
         levels=levels,
@@ -130,6 +135,6 @@ def coverage_of(ar_c: np.ndarray, sector_deg: float = 30.0) -> Coverage:
         missing_levels=missing,
         vertical_levels=tuple(sorted({int(v) for v in vz})),
         max_speed_m_s=float(sp.max()) if len(sp) else 0.0,
-        vz_range_m_s=(float(ar_c[:, 2].min()), float(ar_c[:, 2].max())) if len(sp) else
+        vz_range_m_s=(float(az.min()), float(az.max())) if len(sp) else
         (0.0, 0.0),
     )

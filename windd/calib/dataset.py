@@ -35,10 +35,10 @@ class LogData:
     """One calibration log on its tick grid (N ticks).
 
     ``truth_wind`` (N, 3) NED m/s; ``target_c`` (N, 3) lag-matched true A_r in the map frame
-    (x, y) and NED (z), m/s; ``load`` (N,) the filtered load factor; ``yaw`` (N,) rad (NaN
-    where the sample is unusable); ``usable`` (N,) ticks with an observer force, past warm-up
-    and with truth; ``segments`` the steady stretches; ``params`` the estimator's settings
-    the forces were computed with.
+    (x, y) and along the vertical model's axis (z: NED, or the body's z axis), m/s; ``load``
+    (N,) the filtered load factor; ``yaw`` (N,) rad (NaN where the sample is unusable);
+    ``usable`` (N,) ticks with an observer force, past warm-up and with truth; ``segments``
+    the steady stretches; ``params`` the estimator's settings the forces were computed with.
     """
 
     log_path: str
@@ -60,6 +60,12 @@ class LogData:
         """Tick times (N,) in s."""
         return self.samples.time_us / 1e6
 
+    @property
+    def air_z_ned(self) -> np.ndarray:
+        """The true NED vertical airflow (N,) m/s, + down: truth wind − logged velocity (a
+        climb at 2 m/s in still air is +2), whatever axis the vertical model reads."""
+        return self.truth_wind[:, 2] - np.asarray(self.samples.vel_n, float)[:, 2]
+
 
 @dataclass(frozen=True)
 class Points:
@@ -67,7 +73,9 @@ class Points:
     true A_r (m/s), ``f_sd`` (P, 3) force SD within a steady segment (0 for a tick),
     ``log_index`` (P,), ``t0_s``/``t1_s`` (P,) span, ``yaw_deg`` (P,) mean yaw, ``load`` (P,)
     load factor, ``weight`` (P,) seconds of flight the point stands for, ``kind`` (P,)
-    "steady" | "time", ``block`` (P,) contiguous-block label (log and stretch)."""
+    "steady" | "time", ``block`` (P,) contiguous-block label (log and stretch), ``air_z_ned``
+    (P,) the NED vertical airflow it averages (m/s, + down; the coverage's climb levels,
+    whatever axis ``ar_c``'s z is along)."""
 
     f_c: np.ndarray
     ar_c: np.ndarray
@@ -80,6 +88,7 @@ class Points:
     weight: np.ndarray
     kind: np.ndarray
     block: np.ndarray
+    air_z_ned: np.ndarray
 
     def __len__(self) -> int:
         return len(self.f_c)

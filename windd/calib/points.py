@@ -151,11 +151,12 @@ def log_points(d: LogData, k: int, mode: str, p: PointParams, rate_hz: float
             rows.append((fc.mean(axis=0), d.target_c[sl].mean(axis=0), fc.std(axis=0),
                          t[s.start], t[s.stop - 1],
                          np.degrees(np.arctan2(np.sin(y).mean(), np.cos(y).mean())) % 360.0,
-                         float(load[sl].mean()), len(s) / rate_hz))
+                         float(load[sl].mean()), len(s) / rate_hz,
+                         float(d.air_z_ned[sl].mean())))
         n = len(rows)
-        cols = list(zip(*rows, strict=True)) if rows else [[]] * 8
+        cols = list(zip(*rows, strict=True)) if rows else [[]] * 9
         f_c, ar_c, f_sd = (np.asarray(c, float).reshape(n, 3) for c in cols[:3])
-        t0, t1, yaw, ld, wt = (np.asarray(c, float).reshape(n) for c in cols[3:])
+        t0, t1, yaw, ld, wt, az = (np.asarray(c, float).reshape(n) for c in cols[3:])
     else:
         step = max(1, round(p.decimate_s * rate_hz))
         every = np.flatnonzero(d.usable)
@@ -163,9 +164,11 @@ def log_points(d: LogData, k: int, mode: str, p: PointParams, rate_hz: float
         idx = every[::step]
         n = len(idx)
         half = round(p.smooth_s * rate_hz / 2)
-        f_all, a_all, l_all = (_centred_mean(x, d.usable, half) for x in
-                               (d.estimates.force_c, d.target_c, load[:, None]))
+        f_all, a_all, l_all, z_all = (_centred_mean(x, d.usable, half) for x in
+                                      (d.estimates.force_c, d.target_c, load[:, None],
+                                       d.air_z_ned[:, None]))
         f_c, ar_c, f_sd = f_all[idx], a_all[idx], np.zeros((n, 3))
+        az = z_all[idx, 0]
         t0 = t1 = t[idx]
         yaw, ld, wt = np.degrees(d.yaw[idx]) % 360.0, l_all[idx, 0], np.full(n, step / rate_hz)
     if mode == "steady":
@@ -173,7 +176,7 @@ def log_points(d: LogData, k: int, mode: str, p: PointParams, rate_hz: float
     else:
         block = k * 1_000_000 + np.floor((t0 - t_first) / p.block_s).astype(np.int64)
     pts = Points(f_c, ar_c, f_sd, np.full(n, k, int), t0, t1, yaw, ld, wt,
-                 np.full(n, mode), block)
+                 np.full(n, mode), block, az)
     flown = used & np.isfinite(load) if d.load is not None else np.zeros(len(t), bool)
     lf = (tuple(float(x) for x in np.quantile(load[flown], FLOWN_QUANTILES))
           if flown.any() else None)

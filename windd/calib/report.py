@@ -29,6 +29,12 @@ from windd.core.tps import MAX_CENTRES, tps_cv_predictions
 from windd.core.vertical import vertical_cv_residuals
 
 
+def _vertical_words(axis: str) -> tuple[str, str]:
+    """What a vertical model of ``axis`` reads and gives, in words for the report."""
+    if axis == "body":
+        return "f_z along the body z axis", "airflow along the body z axis"
+    return "f_z (NED)", "A_r,z (NED)"
+
 def cv_by_level(result: CalibrationResult, folds: int = 5, seed: int = 0) -> dict[str, Any]:
     """Held-out errors per speed level, on the folds the fit used: horizontal per-axis RMS
     (m/s) of each form, and the vertical RMS per A_r,z level."""
@@ -81,6 +87,7 @@ def report_data(result: CalibrationResult) -> dict[str, Any]:
         "form": m.form,
         "lambda_scalar": m.scalar.smoothing,
         "lambda_vector": m.vector.smoothing,
+        "vertical_axis": m.vertical_axis,
         "vertical_degree_K": m.vertical.degree,
         "vertical_h_degree_J": len(m.vertical.fh_coeffs),
         "cv_rms_h_scalar_m_s": meta.get("cv_rms_h_scalar"),
@@ -121,7 +128,8 @@ def report_text(data: dict[str, Any]) -> str:
     lines.append("  level   n   scalar  vector")
     for lv, d in data["cv_by_level"]["horizontal_per_axis_m_s"].items():
         lines.append(f"  {lv:>4} {d['n']:4d}  {d['scalar']:7.3f} {d['vector']:7.3f}")
-    lines.append("cross-validated vertical error per A_r,z level (m/s):")
+    lines.append(f"cross-validated vertical error per "
+                 f"{_vertical_words(data.get('vertical_axis', 'ned'))[1]} level (m/s):")
     for lv, d in data["cv_by_level"]["vertical_m_s"].items():
         lines.append(f"  {lv:>4} {d['n']:4d}  {d['rms']:7.3f}")
     sh = data["sigma_h"]
@@ -149,8 +157,9 @@ def plot_coverage(result: CalibrationResult, path: Path) -> Path:
     ax.set_title("horizontal force in C: |f_h| (N), direction atan2(n, m)", fontsize=9)
     ax2 = fig.add_subplot(1, 2, 2)
     ax2.scatter(f[:, 2], ar[:, 2], c=sp, s=14, cmap="viridis")
-    ax2.set_xlabel("observer f_z in C (N)")
-    ax2.set_ylabel("true A_r,z (m/s, + = air moving down)")
+    fz_word, az_word = _vertical_words(result.model.vertical_axis)
+    ax2.set_xlabel(f"observer {fz_word} (N)")
+    ax2.set_ylabel(f"true {az_word} (m/s, + = air moving down)")
     ax2.grid(alpha=0.3)
     ax2.set_title("vertical training data", fontsize=9)
     fig.tight_layout()
@@ -185,8 +194,9 @@ def plot_surface(result: CalibrationResult, path: Path) -> Path:
     ax[2].scatter(f[:, 2], ar[:, 2], s=10, c="k", label="points")
     for fh in (0.0, float(np.median(np.hypot(f[:, 0], f[:, 1])))):
         ax[2].plot(fz, m.vertical(fz, np.full_like(fz, fh)), label=f"model, |f_h| = {fh:.1f} N")
-    ax[2].set_xlabel("f_z (N)")
-    ax[2].set_ylabel("A_r,z (m/s)")
+    fz_word, az_word = _vertical_words(m.vertical_axis)
+    ax[2].set_xlabel(f"{fz_word} (N)")
+    ax[2].set_ylabel(f"{az_word} (m/s)")
     ax[2].set_title(f"vertical: K={m.vertical.degree}, J={len(m.vertical.fh_coeffs)}", fontsize=9)
     ax[2].grid(alpha=0.3)
     ax[2].legend(fontsize=7)

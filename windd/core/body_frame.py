@@ -50,9 +50,9 @@ from windd.core.observer import G0
 CHANNELS = ("f_bx", "f_by", "f_nz", "rxx", "rxy", "rxz", "ryx", "ryy", "ryz", "v_bx", "v_by",
             "v_z", "load", "v_n", "v_e", "f_bz", "rzx", "rzy", "rzz", "v_bz")
 _AXIS = (0, 1, 2, 0, 0, 0, 1, 1, 1, 0, 1, 2, 2, 0, 1, 2, 2, 2, 2, 2)
+"""Observer axis (x, y, z gain) of each channel."""
 F_BZ = 15
 """Index of f_bz, the force along the body's z axis: the ``body`` vertical model's input."""
-"""Observer axis (x, y, z gain) of each channel."""
 MAX_TILT_DEG = 60.0
 """Largest tilt (deg) at which the body-frame triangle is solved (its determinant ≈ cos)."""
 _DET_MIN = math.cos(math.radians(MAX_TILT_DEG))

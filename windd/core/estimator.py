@@ -126,7 +126,7 @@ class WindEstimator(BatchEstimation):
                     f"the model was calibrated with horizontal_input {trained!r}, the "
                     f"estimator is set to {p.horizontal_input!r}")
         axis = p.vertical_axis or (model.vertical_axis if model is not None
-                                   else DEFAULT_VERTICAL_AXIS)
+                                   else ("body" if self._vbody else DEFAULT_VERTICAL_AXIS))
         if model is not None and model.vertical_axis != axis:
             raise ModelMismatchError(f"the model's vertical axis is {model.vertical_axis!r}, "
                                      f"the estimator is set to {axis!r}")

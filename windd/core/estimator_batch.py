@@ -61,7 +61,12 @@ def vertical_wind_of(ch: list[float] | tuple[float, ...] | None, vfz: float, bod
 
     def solved(a: tuple[float, float, float]) -> float:
         x = bf.solve_wind1(ch, a[0], a[1], a[2], True, True)
-        return a[2] + vfz if x is None else x[2]
+        if x is not None:
+            return x[2]
+        # beyond the tilt limit (the tick is not estimated): the body-z row alone, with the
+        # horizontal wind's share left out
+        rzz = ch[18]
+        return (a[2] + ch[19]) / rzz if abs(rzz) > 0.1 else a[2] + vfz
     return solved
 
 
@@ -140,7 +145,8 @@ class BatchEstimation:
         """The calibration targets (N, 3) of a log whose true relative air velocity is
         ``ar_n`` (N, 3) NED m/s: the airflow the maps must return where the estimator runs —
         passed through the observer's own response (lag matching), in the map frame (x, y)
-        and NED (z). NaN where the sample is unusable or ``ar_n`` unknown."""
+        and along the vertical model's axis (z: NED, or the body's z axis). NaN where the
+        sample is unusable or ``ar_n`` unknown."""
         fr = self._front_batch(b)
         idx, bounds = fr["idx"], fr["bounds"]
         out = np.full((fr["n"], 3), np.nan)

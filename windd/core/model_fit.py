@@ -50,6 +50,7 @@ from windd.core.wind_model import (
     _frame,
     drag_crossover_force,
     tps_inputs,
+    vertical_axis_of,
 )
 
 LOAD_SPREAD_MIN = 0.02
@@ -244,7 +245,8 @@ def fit_wind_model(
         vehicle=vehicle, form=form, scalar=scalar, vector=vector, vertical=vertical,
         sigma_h_scalar=flat, sigma_h_vector=flat, sigma_v=flat, range=calibrated_range(f),
         table=dataclasses.replace(table, f_c=f, ar_c=ar), meta=meta, warp_f0=f0,
-        direction=direction, frame=_frame(frame), vertical_axis=vertical_axis,
+        direction=direction, frame=_frame(frame),
+        vertical_axis=vertical_axis_of({"frame": frame, "vertical_axis": vertical_axis}),
         load_scale=load_scale,
         load_range=load_range,
     )

@@ -18,7 +18,11 @@ A polynomial never extrapolates: outside the calibrated f_z interval (``fz_lo``,
 the model holds its edge value (the estimator flags such a force as EXTRAPOLATED); a
 degree-5 polynomial a few newtons beyond its data reads tens of m/s.
 
-Target: A_r,z (m/s, NED: positive = air moving down past the vehicle, as when it climbs).
+Target: A_r,z (m/s, NED: positive = air moving down past the vehicle, as when it climbs), or
+with a body-axis model (:data:`~windd.core.modes.VerticalAxis`) the airflow along the
+body's z axis, r_z · A_r, from the force along it; in a tunnel that target is the tilt's
+share of the horizontal airflow, not zero, and the f_h terms carry it with translational
+lift. The polynomial is the same either way.
 """
 
 from __future__ import annotations

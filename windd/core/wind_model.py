@@ -66,7 +66,8 @@ TPS_CHECK_M_S = 1e-6
 @dataclass(frozen=True)
 class CalibrationTable:
     """Training points: ``f_c`` (N, 3) the maps' force inputs (N), ``ar_c`` (N, 3) their
-    true lag-matched A_r (m/s), both in the map frame (x, y) and NED (z); optional:
+    true lag-matched A_r (m/s), both in the map frame (x, y) and along the vertical model's
+    axis (z: NED or the body's z axis); optional:
     ``noise_h``/``noise_v`` (N,) SD (m/s, per axis) of the streaming estimate around each
     point, ``group`` (N,) labels (speed level) for reports and levels-CV, ``load`` (N,)
     filtered load factor, ``weight`` (N,) seconds of flight each point stands for, ``block``
@@ -158,7 +159,8 @@ class WindModel:
 
     def predict1(self, fx: float, fy: float, fz: float, form: str | None = None,
                  load: float = 1.0) -> tuple[float, float, float]:
-        """A_r (m/s; map frame x, y and NED z) for one force (N) and load factor."""
+        """A_r (m/s; map frame x, y, and z along the vertical model's axis) for one force
+        (N) and load factor."""
         fh = math.hypot(fx, fy)
         wx, wy = fx, fy
         if self.warp_f0 > 0.0:
@@ -519,10 +521,14 @@ def _form(form: str) -> str:
 
 
 def vertical_axis_of(meta: dict[str, Any]) -> VerticalAxis:
-    """A model file's vertical axis (``ned`` where it records none)."""
+    """A model file's vertical axis (``ned`` where it records none); the body axis needs
+    the body frame."""
     axis = str(meta.get("vertical_axis", DEFAULT_VERTICAL_AXIS))
     if axis not in VERTICAL_AXES:
         raise ValueError(f"vertical_axis must be one of {VERTICAL_AXES}, got {axis!r}")
+    if axis == "body" and meta.get("frame", DEFAULT_FRAME) != "body":
+        raise ValueError(f"vertical_axis 'body' needs the body frame, the model's is "
+                         f"{meta.get('frame', DEFAULT_FRAME)!r}")
     return axis  # type: ignore[return-value]
 
 
