@@ -47,6 +47,7 @@ from windd.calib.unknown_wind import (
 )
 from windd.config import VehicleConfig
 from windd.core.model_fit import fit_wind_model
+from windd.core.modes import check_vertical_axis
 from windd.core.tps import DEFAULT_LAMBDAS, MAX_CENTRES, TpsMap, choose_smoothing
 from windd.core.wind_model import (
     CalibrationTable,
@@ -102,8 +103,7 @@ def vertical_axis_for(frame: str, asked: str | None) -> str:
     heading frame."""
     if asked is None:
         return "body" if frame == "body" else "ned"
-    if asked == "body" and frame != "body":
-        raise ValueError("vertical_axis 'body' needs the body frame")
+    check_vertical_axis(frame, asked)
     return asked
 
 

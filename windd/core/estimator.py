@@ -57,6 +57,7 @@ from windd.core.modes import (
     DEFAULT_HORIZONTAL_INPUT,
     DEFAULT_VERTICAL_AXIS,
     HORIZONTAL_INPUTS,
+    check_vertical_axis,
     one_of,
 )
 from windd.core.observer import (
@@ -130,8 +131,10 @@ class WindEstimator(BatchEstimation):
         if model is not None and model.vertical_axis != axis:
             raise ModelMismatchError(f"the model's vertical axis is {model.vertical_axis!r}, "
                                      f"the estimator is set to {axis!r}")
-        if axis == "body" and frame != "body":
-            raise ModelMismatchError(f"vertical_axis 'body' needs the body frame, not {frame!r}")
+        try:
+            check_vertical_axis(frame, axis)
+        except ValueError as exc:
+            raise ModelMismatchError(str(exc)) from None
         form = p.form or (model.form if model else DEFAULT_FORM)
         if model is not None and form == "hybrid" and model.direction is None:
             raise ModelMismatchError("the hybrid form needs a model with a direction model "

@@ -48,6 +48,7 @@ VERTICAL_AXES: tuple[str, ...] = get_args(VerticalAxis)
 DEFAULT_VERTICAL_AXIS: VerticalAxis = "ned"
 """The vertical axis of a model that records none, and the estimator's without a model."""
 
+
 ThrustKind = Literal["rpm", "pwm", "thrust"]
 THRUST_KINDS: tuple[str, ...] = get_args(ThrustKind)
 
@@ -57,3 +58,12 @@ assert (FORM_OF_MODEL, *FORMS) == FORM_CHOICES
 def one_of(choices: tuple[str, ...]) -> str:
     """"one of a, b, c": the words a configuration error uses for the allowed values."""
     return "one of " + ", ".join(choices)
+
+
+def check_vertical_axis(frame: str, axis: str) -> None:
+    """ValueError unless ``axis`` is a :data:`VerticalAxis` that the map frame ``frame``
+    has: the body's z axis exists only in the body frame."""
+    if axis not in VERTICAL_AXES:
+        raise ValueError(f"vertical_axis must be {one_of(VERTICAL_AXES)}, got {axis!r}")
+    if axis == "body" and frame != "body":
+        raise ValueError(f"vertical_axis 'body' needs the body frame, not {frame!r}")

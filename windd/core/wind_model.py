@@ -37,10 +37,10 @@ from windd.core.modes import (
     DEFAULT_VERTICAL_AXIS,
     FORMS,
     FRAMES,
-    VERTICAL_AXES,
     Form,
     Frame,
     VerticalAxis,
+    check_vertical_axis,
 )
 from windd.core.tps import TpsMap
 from windd.core.uncertainty import CalibratedRange, SigmaTable
@@ -524,11 +524,7 @@ def vertical_axis_of(meta: dict[str, Any]) -> VerticalAxis:
     """A model file's vertical axis (``ned`` where it records none); the body axis needs
     the body frame."""
     axis = str(meta.get("vertical_axis", DEFAULT_VERTICAL_AXIS))
-    if axis not in VERTICAL_AXES:
-        raise ValueError(f"vertical_axis must be one of {VERTICAL_AXES}, got {axis!r}")
-    if axis == "body" and meta.get("frame", DEFAULT_FRAME) != "body":
-        raise ValueError(f"vertical_axis 'body' needs the body frame, the model's is "
-                         f"{meta.get('frame', DEFAULT_FRAME)!r}")
+    check_vertical_axis(str(meta.get("frame", DEFAULT_FRAME)), axis)
     return axis  # type: ignore[return-value]
 
 
